@@ -1,0 +1,4 @@
+from tether_viz.cli import main
+import sys
+
+sys.exit(main())

@@ -1,0 +1,146 @@
+"""The ``tether-viz`` command line: parse, load, run, print. No physics here."""
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from tether_viz import __version__
+from tether_viz.scenario import Scenario, ScenarioError, from_dict, load_scenario
+
+DEFAULT_SCENARIO = {
+    "name": "paper_20km_1mm",
+    "description": "The paper's baseline: 20 km, 1 mm Zylon tether, 4 links, swing release from 45°",
+    "tether": {"length_km": 20.0, "diameter_mm": 1.0},
+}
+"""The case run when no scenario file is given (same as scenarios/paper_20km_1mm.toml)."""
+
+
+def _scenario(path: str | None) -> Scenario:
+    if path is None:
+        return from_dict(DEFAULT_SCENARIO, source="<built-in paper_20km_1mm>")
+    return load_scenario(path)
+
+
+class ProgressBar:
+    """A sink that shows the run's progress on stderr: the swing's angle, then the descent."""
+
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled
+        self.bar = None
+
+    def start(self, scenario):
+        from tqdm import tqdm
+
+        self.scenario = scenario
+        self.bar = tqdm(total=100, disable=not self.enabled, file=sys.stderr, unit="%",
+                        bar_format="{desc} {percentage:3.0f}%|{bar}| {elapsed} {postfix}")
+        self.top = None
+
+    def sample(self, s):
+        sc = self.scenario
+        if s.phase == "swing":
+            frac = 1.0 - abs(s.q[2] if len(s.q) > 2 else 0.0) / max(sc.swing_start, 1e-9)
+            pct = 10.0 * min(max(frac, 0.0), 1.0)
+            desc = "swing"
+        else:
+            if self.top is None:
+                self.top = s.altitude
+            span = max(self.top - sc.end_altitude, 1.0)
+            pct = (10.0 if sc.swing else 0.0) + (90.0 if sc.swing else 100.0) * min(
+                max((self.top - s.altitude) / span, 0.0), 1.0)
+            desc = "reentry"
+        self.bar.set_description_str(desc, refresh=False)
+        self.bar.set_postfix_str(f"t={s.t:7.0f} s  h={s.altitude / 1e3:6.1f} km  q={s.heat_flux / 1e3:7.1f} kW/m²",
+                                 refresh=False)
+        self.bar.update(max(pct - self.bar.n, 0.0))
+
+    def event(self, e):
+        pass
+
+    def finish(self, result):
+        if result.stop_reason == "end altitude":
+            self.bar.update(100 - self.bar.n)
+        self.bar.close()
+
+
+def _format_value(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf"
+        return f"{v:.6g}" if abs(v) < 1e6 else f"{v:.4e}"
+    return str(v)
+
+
+def summary_table(summary) -> str:
+    """The summary mapping as an aligned two-column table."""
+    width = max(len(k) for k in summary)
+    return "\n".join(f"{k:<{width}}  {_format_value(v)}" for k, v in summary.items())
+
+
+def json_ready(summary) -> dict:
+    """The summary with numpy scalars as plain numbers and infinities as null (strict JSON)."""
+    out = {}
+    for k, v in summary.items():
+        if hasattr(v, "item"):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None
+        out[k] = v
+    return out
+
+
+def cmd_run(args) -> int:
+    from tether_viz.simulate import simulate
+
+    scenario = _scenario(args.scenario)
+    result = simulate(scenario, sinks=[ProgressBar(enabled=not args.quiet)])
+    if args.json:
+        print(json.dumps(json_ready(result.summary), indent=2))
+    else:
+        print(summary_table(result.summary))
+    if result.stop_reason == "interrupted":
+        return 130
+    return 0 if not result.stop_reason.startswith("integrator failure") else 3
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="tether-viz",
+        description="Simulate a capsule re-entering with a momentum-exchange tether as a hypersonic parachute: "
+                    "swing release from a station, N-link tethered reentry, heat-shield conduction.",
+        epilog="Scenario files are TOML; see scenarios/ and the README's scenario reference. "
+               "Run 'tether-viz COMMAND --help' for each command's options.",
+    )
+    parser.add_argument("--version", action="version", version=f"tether-viz {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    run = sub.add_parser("run", help="simulate one scenario and print its summary",
+                         description="Simulate one scenario (swing, release, reentry to the end altitude) and print "
+                                     "the summary. With no SCENARIO, runs the paper's 20 km / 1 mm case.")
+    run.add_argument("scenario", nargs="?", metavar="SCENARIO", help="scenario TOML file (default: the paper's "
+                     "20 km / 1 mm case)")
+    run.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as err:
+        print(f"tether-viz: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tether-viz: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

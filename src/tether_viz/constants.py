@@ -1,0 +1,43 @@
+"""Physical constants and the paper's model constants, each with its source (SI units)."""
+
+# Earth (defaults of a scenario's [earth] table)
+EARTH_MU_M3_S2 = 3.986004418e14
+"""Earth's gravitational parameter (m³/s²); IERS Conventions (2010), Table 1.1 (EGM2008/WGS 84 value)."""
+EARTH_MEAN_RADIUS_KM = 6371.0
+"""Earth's mean radius (km); IUGG mean radius R1 (Moritz, Geodetic Reference System 1980), rounded to 1 km.
+The paper does not state its radius; this is the one that reproduces its Table 2 release speeds
+(docs/modelling.md)."""
+EARTH_EQUATORIAL_RADIUS_KM = 6378.137
+"""WGS 84 equatorial radius (km); NIMA TR8350.2 (2000), Table 3.1."""
+EARTH_ROTATION_RAD_S = 7.2921159e-5
+"""Earth's mean angular velocity (rad/s); IERS Conventions (2010), Table 1.1 / WGS 84."""
+
+# Aerodynamics (paper, Appendix A, after Gallais 2007, pp. 56-57)
+CD_CONTINUUM = 1.0
+"""Pressure drag coefficient in continuum flow, C_con (paper Appendix A)."""
+CD_FREE_MOLECULAR = 2.0
+"""Pressure drag coefficient in free-molecular flow, C_mol (paper Appendix A)."""
+KNUDSEN_CONTINUUM = 1e-2
+"""Upper Knudsen number of continuum flow, Kn_con (paper Appendix A)."""
+KNUDSEN_FREE_MOLECULAR = 10.0
+"""Lower Knudsen number of free-molecular flow, Kn_mol (paper Appendix A)."""
+KNUDSEN_MIDDLE = 0.5
+"""Middle of the transition regime, Kn_mid, for a Soyuz-type geometry (paper Appendix A)."""
+SKIN_FRICTION = 1e-2
+"""Skin-friction drag coefficient of the tether (paper Appendix A: 'a constant (≈ 10⁻²)')."""
+
+# Heating (paper Sec. II.E, eq. 39, after Sutton & Graves, NASA TR R-376, 1971)
+SUTTON_GRAVES_K = 1.83e-4
+"""Sutton–Graves stagnation heating constant for Earth's atmosphere (kg^½/m); paper eq. (39)."""
+
+# Paper's Table 2 system (defaults of a scenario)
+ORBIT_ALTITUDE_KM = 200.0
+STATION_MASS_KG = 15_000.0
+CAPSULE_MASS_KG = 4_800.0
+CAPSULE_DIAMETER_M = 2.2
+ZYLON_DENSITY_KG_M3 = 1_560.0
+"""Zylon (PBO) fibre density (kg/m³); paper Table 2 (1.56 g/cm³), Toyobo Zylon technical data."""
+TETHER_LINKS = 4
+SWING_START_DEG = 45.0
+END_ALTITUDE_KM = 25.0
+"""End of the hypersonic phase (km); paper Appendix B ('altitudes ≳ 25 km')."""

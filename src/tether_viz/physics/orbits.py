@@ -1,0 +1,49 @@
+"""Two-body orbit relations in the equatorial plane (SI)."""
+
+import numpy as np
+
+
+def apsides(r: np.ndarray, v: np.ndarray, mu: float) -> tuple[float, float]:
+    """Return (perigee radius, apogee radius) (m) of the Kepler orbit through position r and velocity v (2,).
+
+    An unbound orbit has an infinite apogee.
+
+    >>> [round(x / 1e3) for x in apsides(np.array([7e6, 0.0]), np.array([0.0, np.sqrt(3.986e14 / 7e6)]), 3.986e14)]
+    [7000, 7000]
+    """
+    radius = float(np.hypot(*r))
+    energy = 0.5 * float(v @ v) - mu / radius
+    h = float(r[0] * v[1] - r[1] * v[0])
+    ecc = np.sqrt(max(0.0, 1.0 + 2.0 * energy * h * h / mu**2))
+    p = h * h / mu
+    return p / (1.0 + ecc), (p / (1.0 - ecc) if ecc < 1.0 else np.inf)
+
+
+def kepler_step(r0: np.ndarray, v0: np.ndarray, mu: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Propagate a bound two-body orbit by dt (s) from (r0, v0) (m, m/s; (2,) each) with Lagrange's f and g.
+
+    Kepler's equation in eccentric-anomaly difference is solved by Newton's method (Vallado,
+    Fundamentals of Astrodynamics, 4th ed., Algorithm 8 in its elliptic form).
+    """
+    r0n = float(np.hypot(*r0))
+    a = 1.0 / (2.0 / r0n - float(v0 @ v0) / mu)
+    if a <= 0:
+        raise ValueError("kepler_step needs a bound (elliptic) orbit")
+    n = np.sqrt(mu / a**3)
+    sigma = float(r0 @ v0) / np.sqrt(mu * a)
+    mean = n * dt
+    d_e = mean  # ΔE: eccentric-anomaly change
+    for _ in range(50):
+        f = d_e - (1.0 - r0n / a) * np.sin(d_e) + sigma * (1.0 - np.cos(d_e)) - mean
+        fp = 1.0 - (1.0 - r0n / a) * np.cos(d_e) + sigma * np.sin(d_e)
+        step = f / fp
+        d_e -= step
+        if abs(step) < 1e-14:
+            break
+    f_lag = 1.0 - a / r0n * (1.0 - np.cos(d_e))
+    g_lag = dt - (d_e - np.sin(d_e)) / n
+    r = f_lag * r0 + g_lag * v0
+    rn = float(np.hypot(*r))
+    fdot = -np.sqrt(mu * a) / (rn * r0n) * np.sin(d_e)
+    gdot = 1.0 - a / rn * (1.0 - np.cos(d_e))
+    return r, fdot * r0 + gdot * v0

@@ -1,0 +1,126 @@
+"""Samples, events and the immutable Result of a run (SI units, inertial frame I, node 0 = capsule)."""
+
+from dataclasses import dataclass, fields
+from types import MappingProxyType
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Sample:
+    """The state of the run at one time.
+
+    t (s from the start of the run), phase ("swing" or "reentry"); q, q_dot: (N+2,) generalised
+    coordinates [R, θ, α_1..α_N] and rates (during the swing every α is the rigid tether's angle);
+    nodes_r, nodes_v: (N+1, 2) positions (m) and velocities (m/s) of the capsule and the tether masses
+    (during the swing, points along the rigid tether); station_r, station_v: (2,) the station (after
+    release, on its Kepler orbit; NaN when the release state was given directly); altitude (m), speed
+    (inertial, m/s), relative_speed (to the atmosphere, m/s), flight_path_angle (inertial, rad); drag
+    on the capsule (N), tether_force on the capsule (N), tension (N,) in each link (N); knudsen and cd
+    of the capsule; heat_flux (Sutton–Graves, W/m²); energy (J) and angular_momentum (kg m²/s) of the
+    phase's system (capsule + station in the swing, capsule + tether after release); earth_angle: Ω t
+    (rad), the Earth's rotation since t = 0; temperature: (n_depth,) heat-shield profile at the depths
+    ``Result.depth`` (K; node 0 the surface); absorbed_heat and radiated_heat: convective heat absorbed
+    by and radiated from the stagnation point since release (J/m²).
+    """
+
+    t: float
+    phase: str
+    q: np.ndarray
+    q_dot: np.ndarray
+    nodes_r: np.ndarray
+    nodes_v: np.ndarray
+    station_r: np.ndarray
+    station_v: np.ndarray
+    altitude: float
+    speed: float
+    relative_speed: float
+    flight_path_angle: float
+    drag: float
+    tether_force: float
+    tension: np.ndarray
+    knudsen: float
+    cd: float
+    heat_flux: float
+    energy: float
+    angular_momentum: float
+    earth_angle: float
+    temperature: np.ndarray
+    absorbed_heat: float
+    radiated_heat: float
+
+    @property
+    def surface_temperature(self) -> float:
+        """Heat-shield surface temperature (K)."""
+        return float(self.temperature[0])
+
+    @property
+    def back_face_temperature(self) -> float:
+        """Temperature of the heat shield's adiabatic back face (K)."""
+        return float(self.temperature[-1])
+
+
+SERIES = tuple(f.name for f in fields(Sample))
+
+
+@dataclass(frozen=True)
+class Event:
+    """A moment of the run: kind is "swing_start", "release", "peak_heat_flux" or "end"."""
+
+    t: float
+    kind: str
+    detail: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """A finished run: one read-only array per Sample field (first axis time), events, summary.
+
+    ``series[name]`` holds each Sample field stacked over time, e.g. ``series["nodes_r"]`` is
+    (n_t, N+1, 2) and ``series["temperature"]`` (n_t, n_depth); ``phase`` is an array of str. Attribute
+    access works too: ``result.altitude``, and ``surface_temperature``/``back_face_temperature``.
+    """
+
+    scenario: object
+    series: MappingProxyType
+    events: tuple
+    summary: MappingProxyType
+    depth: np.ndarray  # (n_depth,) depths of the heat-shield profile (m)
+
+    def __getattr__(self, name):
+        try:
+            return self.__dict__["series"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    @property
+    def surface_temperature(self) -> np.ndarray:
+        return self.series["temperature"][:, 0]
+
+    @property
+    def back_face_temperature(self) -> np.ndarray:
+        return self.series["temperature"][:, -1]
+
+    @property
+    def stop_reason(self) -> str:
+        return self.summary["stop_reason"]
+
+    def event_time(self, kind: str) -> float | None:
+        """Time (s) of the first event of this kind, or None."""
+        return next((e.t for e in self.events if e.kind == kind), None)
+
+
+def _readonly(a) -> np.ndarray:
+    a = np.asarray(a)
+    a.flags.writeable = False
+    return a
+
+
+def build_result(scenario, samples: list[Sample], events: list[Event], summary, depth) -> Result:
+    """Stack the samples into read-only arrays and return the Result."""
+    series = {}
+    for name in SERIES:
+        values = [getattr(s, name) for s in samples]
+        series[name] = _readonly(np.array(values) if values else np.empty(0))
+    return Result(scenario, MappingProxyType(series), tuple(events), MappingProxyType(dict(summary)),
+                  _readonly(np.array(depth, float)))

@@ -1,0 +1,372 @@
+"""Scenario files (TOML) -> validated, immutable ``Scenario`` objects.
+
+Every key, its unit, default and allowed range is in ``SCHEMA`` below: that table is the one place the
+defaults are written down (README's scenario reference is generated from it). A missing key with no
+default, an unknown key, a wrong type or a value out of range raises ``ScenarioError`` naming the file,
+the key, the value and what is allowed.
+"""
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from tether_viz import constants as c
+from tether_viz.physics.conduction import TABLE1_LAYERS, Layer
+
+ZYLON_TENSILE_STRENGTH_PA = 5.8e9
+"""Zylon AS/HM fibre tensile strength (Pa); Toyobo, 'PBO fiber ZYLON' technical information (2005), 5.8 GPa."""
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario: ``path`` is the file (or source name), ``key`` the dotted key at fault."""
+
+    def __init__(self, path: str, key: str, message: str):
+        self.path, self.key = path, key
+        where = f"[{key.rsplit('.', 1)[0]}] {key.rsplit('.', 1)[1]}" if "." in key else key
+        super().__init__(f"{path}: {where}: {message}" if key else f"{path}: {message}")
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scenario key: its type, default (``REQUIRED`` if none), bounds and a one-line help."""
+
+    kind: type | tuple
+    default: Any
+    help: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False  # True: value must be > low (not >=)
+    choices: tuple = ()
+
+
+REQUIRED = object()
+DERIVED = object()  # default computed from other keys
+
+SCHEMA: dict[str, dict[str, Key]] = {
+    "": {
+        "name": Key(str, DERIVED, "short name of the case (default: the file's stem)"),
+        "description": Key(str, "", "free text"),
+        "epoch": Key(str, "2030-01-01T00:00:00Z", "UTC instant of t = 0 (ISO 8601), used for recordings' timestamps"),
+    },
+    "earth": {
+        "mu_m3_s2": Key(float, c.EARTH_MU_M3_S2, "gravitational parameter μ (m³/s²)", 0, None, True),
+        "radius_km": Key(float, c.EARTH_MEAN_RADIUS_KM, "spherical Earth radius (km)", 1000, 100000),
+        "rotation_rad_s": Key(float, c.EARTH_ROTATION_RAD_S, "rotation rate of Earth and atmosphere (rad/s)", -1e-2, 1e-2),
+    },
+    "orbit": {
+        "altitude_km": Key(float, c.ORBIT_ALTITUDE_KM, "circular orbit altitude of the system's centre of mass before the swing (km)", 0, 100000, True),
+    },
+    "station": {
+        "mass_kg": Key(float, c.STATION_MASS_KG, "station mass (kg)", 0, None, True),
+    },
+    "capsule": {
+        "mass_kg": Key(float, c.CAPSULE_MASS_KG, "capsule mass (kg)", 0, None, True),
+        "diameter_m": Key(float, c.CAPSULE_DIAMETER_M, "capsule diameter (m); frontal area π d²/4, Knudsen length d", 0, 100, True),
+        "nose_radius_m": Key(float, DERIVED, "nose radius for Sutton–Graves heating (m; default diameter/2)", 0, 100, True),
+        "drag": Key((str, float), "bridging", "\"bridging\" (Knudsen bridging, Appendix A) or a constant C_D", 0, 10, True, ("bridging",)),
+    },
+    "tether": {
+        "length_km": Key(float, REQUIRED, "tether length (km); also sets the swing", 0, 1000, True),
+        "diameter_mm": Key(float, REQUIRED, "tether diameter (mm)", 0, 100, True),
+        "density_kg_m3": Key(float, c.ZYLON_DENSITY_KG_M3, "tether material density (kg/m³)", 0, 1e5, True),
+        "links": Key(int, c.TETHER_LINKS, "number of rigid links / lumped masses N (0: the untethered capsule)", 0, 4096),
+        "skin_friction": Key(float, c.SKIN_FRICTION, "skin-friction drag coefficient C_f of the links", 0, 1),
+        "drag_points_per_link": Key(int, 1, "Gauss points per link for the link drag (1: the paper's midpoint rule)", 1, 16),
+        "tensile_strength_Pa": Key(float, ZYLON_TENSILE_STRENGTH_PA, "tether tensile strength (Pa) for the safety-factor check", 0, None, True),
+    },
+    "release": {
+        "swing_start_deg": Key(float, c.SWING_START_DEG, "tether angle from the local vertical when the swing starts (deg)", 0, 90, True),
+        "altitude_km": Key(float, None, "instead of the swing: release altitude of the capsule (km)", 0, 100000, True),
+        "speed_m_s": Key(float, None, "instead of the swing: inertial release speed (m/s)", 0, 20000, True),
+        "flight_path_angle_deg": Key(float, None, "instead of the swing: inertial flight path angle at release (deg)", -90, 90),
+    },
+    "atmosphere": {
+        "model": Key(str, "us1976", "atmosphere model", choices=("us1976", "none")),
+    },
+    "heat_shield": {
+        "emissivity": Key(float, 0.85, "surface emissivity ε", 0, 1, True),
+        "initial_temperature_K": Key(float, 294.0, "uniform initial temperature (K)", 0, 5000, True),
+        "layers": Key(list, DERIVED, "layers from the surface inward (default: the paper's Table 1)"),
+    },
+    "run": {
+        "end_altitude_km": Key(float, c.END_ALTITUDE_KM, "stop when the capsule descends through this altitude (km)", 0, 100000),
+        "max_time_s": Key(float, 20000.0, "bound on simulated time from the start of the run (s)", 0, 1e7, True),
+        "output_step_s": Key(float, 1.0, "sampling interval of the stored and recorded series (s)", 0, 1e5, True),
+        "rtol": Key(float, 1e-9, "relative tolerance of the integrator", 1e-14, 1e-3),
+    },
+}
+
+LAYER_KEYS = {
+    "material": Key(str, REQUIRED, "material name"),
+    "thickness_mm": Key(float, REQUIRED, "layer thickness (mm)", 0, 1e4, True),
+    "conductivity_W_mK": Key(float, REQUIRED, "thermal conductivity κ (W/m K)", 0, None, True),
+    "diffusivity_m2_s": Key(float, REQUIRED, "thermal diffusivity η (m²/s)", 0, None, True),
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated case, in SI units. ``source`` is the file it came from; ``text`` its TOML text."""
+
+    name: str
+    description: str
+    epoch: datetime
+    mu: float
+    earth_radius: float
+    earth_rotation: float
+    orbit_altitude: float
+    station_mass: float
+    capsule_mass: float
+    capsule_diameter: float
+    nose_radius: float
+    capsule_cd: float | None  # None: Knudsen bridging
+    tether_length: float
+    tether_diameter: float
+    tether_density: float
+    links: int
+    skin_friction: float
+    drag_points_per_link: int
+    tensile_strength: float
+    swing_start: float | None  # rad; None when the release state is given
+    release_altitude: float | None
+    release_speed: float | None
+    release_flight_path_angle: float | None
+    atmosphere: str
+    emissivity: float
+    initial_temperature: float
+    layers: tuple[Layer, ...]
+    end_altitude: float
+    max_time: float
+    output_step: float
+    rtol: float
+    source: str = "<scenario>"
+    text: str = ""
+    values: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), compare=False)
+
+    @property
+    def tether_mass(self) -> float:
+        """Mass of the whole tether (kg)."""
+        return self.tether_density * math.pi * self.tether_diameter**2 / 4.0 * self.tether_length
+
+    @property
+    def swing(self) -> bool:
+        """True when the release state comes from the swing (not given directly)."""
+        return self.swing_start is not None
+
+    def with_values(self, changes: dict[str, Any]) -> "Scenario":
+        """Return a new scenario with dotted keys (``"tether.length_km"``) changed, validated again."""
+        doc = {table: dict(keys) for table, keys in self.values.items() if isinstance(keys, dict)}
+        doc.update({k: v for k, v in self.values.items() if not isinstance(v, dict)})
+        for dotted, value in changes.items():
+            table, _, key = dotted.rpartition(".")
+            if table not in SCHEMA or key not in SCHEMA[table]:
+                raise ScenarioError(self.source, dotted, f"unknown key; known keys: {', '.join(all_keys())}")
+            (doc.setdefault(table, {}) if table else doc)[key] = value
+        return from_dict(doc, source=f"{self.source} with {changes}", text=self.text)
+
+
+def all_keys() -> list[str]:
+    """Every dotted scenario key, e.g. ``tether.length_km``."""
+    return [f"{t}.{k}" if t else k for t, keys in SCHEMA.items() for k in keys]
+
+
+def _describe(spec: Key) -> str:
+    if spec.choices and spec.kind == str:
+        return "one of " + ", ".join(f'"{x}"' for x in spec.choices)
+    parts = []
+    if spec.low is not None:
+        parts.append(f"{'>' if spec.low_open else '>='} {spec.low:g}")
+    if spec.high is not None:
+        parts.append(f"<= {spec.high:g}")
+    kind = {int: "a whole number", float: "a number", str: "a string", list: "a list"}.get(spec.kind, "a value")
+    text = kind + (" " + " and ".join(parts) if parts else "")
+    if spec.choices:
+        text = " or ".join(f'"{x}"' for x in spec.choices) + " or " + text
+    return text
+
+
+def _check(path: str, dotted: str, value: Any, spec: Key) -> Any:
+    """Return the value converted to the key's type, or raise ScenarioError."""
+
+    def fail(why: str = ""):
+        raise ScenarioError(path, dotted, f"{value!r} is not allowed{': ' + why if why else ''}; must be {_describe(spec)}")
+
+    kinds = spec.kind if isinstance(spec.kind, tuple) else (spec.kind,)
+    if isinstance(value, bool):
+        fail("a boolean")
+    if str in kinds and isinstance(value, str):
+        if spec.choices and value not in spec.choices:
+            fail()
+        return value
+    if float in kinds and isinstance(value, (int, float)):
+        value = float(value)
+        if not math.isfinite(value):
+            fail("not finite")
+    elif int in kinds and isinstance(value, int):
+        pass
+    elif int in kinds and isinstance(value, float):
+        fail("a fractional number" if not value.is_integer() else "write it without a decimal point")
+    elif list in kinds and isinstance(value, list):
+        return value
+    else:
+        fail(f"wrong type ({type(value).__name__})")
+    if spec.low is not None and (value <= spec.low if spec.low_open else value < spec.low):
+        fail()
+    if spec.high is not None and value > spec.high:
+        fail()
+    return value
+
+
+def _read_table(path: str, prefix: str, doc: Any, schema: dict[str, Key]) -> dict[str, Any]:
+    if not isinstance(doc, dict):
+        raise ScenarioError(path, prefix, f"must be a table of keys, got {type(doc).__name__}")
+    unknown = [k for k in doc if k not in schema]
+    if unknown:
+        dotted = f"{prefix}.{unknown[0]}" if prefix else unknown[0]
+        raise ScenarioError(path, dotted, f"unknown key; allowed here: {', '.join(schema)}")
+    out = {}
+    for key, spec in schema.items():
+        dotted = f"{prefix}.{key}" if prefix else key
+        if key in doc:
+            out[key] = _check(path, dotted, doc[key], spec)
+        elif spec.default is REQUIRED:
+            raise ScenarioError(path, dotted, f"missing; it has no default and must be {_describe(spec)}")
+        else:
+            out[key] = spec.default
+    return out
+
+
+def _read_layers(path: str, value: Any) -> tuple[Layer, ...]:
+    if value is DERIVED:
+        return TABLE1_LAYERS
+    if not value:
+        raise ScenarioError(path, "heat_shield.layers", "must list at least one layer")
+    layers = []
+    for i, item in enumerate(value):
+        d = _read_table(path, f"heat_shield.layers[{i}]", item, LAYER_KEYS)
+        layers.append(Layer(d["material"], d["thickness_mm"] * 1e-3, d["conductivity_W_mK"], d["diffusivity_m2_s"]))
+    return tuple(layers)
+
+
+def _parse_epoch(path: str, text: str) -> datetime:
+    try:
+        epoch = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise ScenarioError(path, "epoch", f"{text!r} is not an ISO 8601 date-time such as 2030-01-01T00:00:00Z") from None
+    if epoch.tzinfo is None:
+        epoch = epoch.replace(tzinfo=timezone.utc)
+    if not 1971 <= epoch.year <= 2500:
+        raise ScenarioError(path, "epoch", f"{text!r}: the year must be between 1971 and 2500")
+    return epoch.astimezone(timezone.utc)
+
+
+def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
+    """Validate a parsed TOML document and return the ``Scenario``; raise ``ScenarioError`` if invalid."""
+    path = source
+    if not isinstance(doc, dict):
+        raise ScenarioError(path, "", "a scenario must be a TOML document (a table of tables)")
+    tables = [t for t in SCHEMA if t]
+    top_keys = {k: v for k, v in doc.items() if not isinstance(v, dict) or k not in tables}
+    for k, v in top_keys.items():
+        if k in tables:
+            raise ScenarioError(path, k, f"must be a table [{k}], got {type(v).__name__}")
+        if k not in SCHEMA[""]:
+            raise ScenarioError(path, k, f"unknown key or table; allowed: {', '.join(list(SCHEMA['']) + tables)}")
+    top = _read_table(path, "", top_keys, SCHEMA[""])
+    t = {name: _read_table(path, name, doc.get(name, {}), SCHEMA[name]) for name in tables}
+
+    name = top["name"] if top["name"] is not DERIVED else Path(source).stem
+    earth_radius = t["earth"]["radius_km"] * 1e3
+    cap, teth, rel, run = t["capsule"], t["tether"], t["release"], t["run"]
+    nose = cap["nose_radius_m"] if cap["nose_radius_m"] is not DERIVED else cap["diameter_m"] / 2.0
+
+    given = [k for k in ("altitude_km", "speed_m_s", "flight_path_angle_deg") if k in doc.get("release", {})]
+    if given:
+        if "swing_start_deg" in doc.get("release", {}):
+            raise ScenarioError(path, "release.swing_start_deg", "give either swing_start_deg or the release state "
+                                "(altitude_km, speed_m_s, flight_path_angle_deg), not both")
+        missing = [k for k in ("altitude_km", "speed_m_s", "flight_path_angle_deg") if k not in given]
+        if missing:
+            raise ScenarioError(path, f"release.{missing[0]}", f"missing; a release state needs altitude_km, "
+                                "speed_m_s and flight_path_angle_deg together")
+        swing = None
+    else:
+        swing = math.radians(rel["swing_start_deg"])
+
+    end_altitude = run["end_altitude_km"] * 1e3
+    orbit_altitude = t["orbit"]["altitude_km"] * 1e3
+    if orbit_altitude <= end_altitude:
+        raise ScenarioError(path, "orbit.altitude_km", f"{t['orbit']['altitude_km']!r} must be above "
+                            f"[run] end_altitude_km = {run['end_altitude_km']!r}")
+    if swing is not None:
+        # The capsule starts below the centre of mass by its share of the tether.
+        share = t["station"]["mass_kg"] / (t["station"]["mass_kg"] + cap["mass_kg"])
+        capsule_start = orbit_altitude - share * teth["length_km"] * 1e3
+        if capsule_start <= end_altitude:
+            raise ScenarioError(path, "tether.length_km", f"{teth['length_km']!r} is too long for this orbit: the capsule "
+                                f"would release at {capsule_start / 1e3:.1f} km, not above [run] end_altitude_km = "
+                                f"{run['end_altitude_km']!r}; must be < "
+                                f"{(orbit_altitude - end_altitude) / share / 1e3:.1f} km")
+    elif rel["altitude_km"] * 1e3 <= end_altitude:
+        raise ScenarioError(path, "release.altitude_km", f"{rel['altitude_km']!r} must be above [run] end_altitude_km "
+                            f"= {run['end_altitude_km']!r}")
+    drag = cap["drag"]
+    hs = t["heat_shield"]
+    values = {k: MappingProxyType(dict(doc.get(k, {}))) for k in tables if k in doc}
+    values.update({k: v for k, v in top_keys.items()})
+    return Scenario(
+        name=name,
+        description=top["description"],
+        epoch=_parse_epoch(path, top["epoch"]),
+        mu=t["earth"]["mu_m3_s2"],
+        earth_radius=earth_radius,
+        earth_rotation=t["earth"]["rotation_rad_s"],
+        orbit_altitude=orbit_altitude,
+        station_mass=t["station"]["mass_kg"],
+        capsule_mass=cap["mass_kg"],
+        capsule_diameter=cap["diameter_m"],
+        nose_radius=nose,
+        capsule_cd=None if drag == "bridging" else float(drag),
+        tether_length=teth["length_km"] * 1e3,
+        tether_diameter=teth["diameter_mm"] * 1e-3,
+        tether_density=teth["density_kg_m3"],
+        links=teth["links"],
+        skin_friction=teth["skin_friction"],
+        drag_points_per_link=teth["drag_points_per_link"],
+        tensile_strength=teth["tensile_strength_Pa"],
+        swing_start=swing,
+        release_altitude=rel["altitude_km"] * 1e3 if swing is None else None,
+        release_speed=rel["speed_m_s"] if swing is None else None,
+        release_flight_path_angle=math.radians(rel["flight_path_angle_deg"]) if swing is None else None,
+        atmosphere=t["atmosphere"]["model"],
+        emissivity=hs["emissivity"],
+        initial_temperature=hs["initial_temperature_K"],
+        layers=_read_layers(path, hs["layers"]),
+        end_altitude=end_altitude,
+        max_time=run["max_time_s"],
+        output_step=run["output_step_s"],
+        rtol=run["rtol"],
+        source=source,
+        text=text,
+        values=MappingProxyType(values),
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file; raise ``ScenarioError`` naming the file and key if invalid."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(str(path), "", "no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScenarioError(str(path), "", f"cannot be read ({err})") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(str(path), "", f"is not valid TOML ({err})") from None
+    return from_dict(doc, source=str(path), text=text)

@@ -1,0 +1,419 @@
+"""Run a scenario: swing, release, reentry; hand each sample to the sinks as the integration goes.
+
+``simulate(scenario, sinks)`` steps scipy's DOP853 solver one step at a time. Within every step it
+emits the samples that fall on the output grid (``t = k · output_step``, interpolated on the step's
+dense output) and the events located in the step (brentq on the dense output), so a sink sees the run
+as it is integrated. A sink is any object with the methods of ``Sink``.
+"""
+
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Protocol
+
+import numpy as np
+from scipy.integrate import DOP853
+from scipy.optimize import brentq, minimize_scalar
+
+from tether_viz.physics import chain as ch
+from tether_viz.physics import conduction, swing
+from tether_viz.physics.atmosphere import atmosphere_model
+from tether_viz.physics.heating import sutton_graves
+from tether_viz.physics.orbits import apsides, kepler_step
+from tether_viz.result import Event, Result, Sample, build_result
+from tether_viz.scenario import Scenario
+
+STOP_MESSAGES = {
+    "end altitude": "the capsule reached the end altitude",
+    "ground": "the capsule or the tether reached the ground",
+    "time limit": "the simulated time reached [run] max_time_s",
+    "integrator failure": "the integrator failed",
+    "interrupted": "the run was interrupted",
+}
+
+
+class Sink(Protocol):
+    """What a recorder, viewer or progress bar implements to follow a run."""
+
+    def start(self, scenario: Scenario) -> None: ...
+    def sample(self, sample: Sample) -> None: ...
+    def event(self, event: Event) -> None: ...
+    def finish(self, result: Result) -> None: ...
+
+
+@dataclass(frozen=True)
+class _Phase:
+    name: str
+    chain: ch.Chain
+    links: int  # tether links shown in the samples (the reentry chain's N)
+
+
+def reentry_chain(scenario: Scenario, atmosphere) -> ch.Chain:
+    """The capsule and its N tether masses; each tether mass carries 1/N of the tether (equal lumping)."""
+    n = scenario.links
+    masses = np.concatenate(([scenario.capsule_mass], np.full(n, scenario.tether_mass / n if n else 0.0)))
+    s, w = ch.gauss_points(scenario.drag_points_per_link)
+    return ch.Chain(
+        masses=masses,
+        link_length=scenario.tether_length / n if n else scenario.tether_length,
+        mu=scenario.mu,
+        earth_radius=scenario.earth_radius,
+        rotation=scenario.earth_rotation,
+        atmosphere=atmosphere,
+        capsule_diameter=scenario.capsule_diameter,
+        capsule_cd=scenario.capsule_cd,
+        tether_diameter=scenario.tether_diameter,
+        skin_friction=scenario.skin_friction,
+        quad_s=s,
+        quad_w=w,
+    )
+
+
+def _tolerances(y0: np.ndarray, n_q: int, rtol: float) -> np.ndarray:
+    """Absolute tolerances scaled to each component: R (m), angles (rad), rates."""
+    radius, speed = y0[0], np.hypot(y0[n_q], y0[0] * y0[n_q + 1])
+    scale = np.concatenate(([radius], np.ones(n_q - 1), [speed], np.full(n_q - 1, speed / radius)))
+    return rtol * scale
+
+
+HEAT_MAX_DT_S = 1.0
+"""Largest conduction time step (s); tests/test_simulate_heat.py shows the peak surface temperature converged
+to well under 1 K at this step."""
+
+
+class _HeatShield:
+    """The stagnation-point heat shield, marched alongside the reentry on the integrator's dense output."""
+
+    def __init__(self, scenario: Scenario, chain: ch.Chain):
+        self.grid = conduction.make_grid(scenario.layers)
+        self.emissivity = scenario.emissivity
+        self.nose_radius = scenario.nose_radius
+        self.chain = chain
+        self.u = np.full(self.grid.x.size, scenario.initial_temperature)
+        self.t = None          # time of self.u; None before release
+        self.steps: list = []  # (t_start, t_end, dense output) of the integrator steps not yet passed
+        self.absorbed = 0.0
+        self.radiated = 0.0
+
+    def flux(self, t: float) -> float:
+        for t_a, t_b, sol in reversed(self.steps):
+            if t_a <= t <= t_b:
+                return capsule_heat_flux(self.chain, self.nose_radius, sol(t))
+        raise ValueError(f"no integrator step covers t = {t} s")
+
+    def advance_to(self, t: float):
+        """March the conduction from self.t to t in steps of at most HEAT_MAX_DT_S."""
+        span = t - self.t
+        if span <= 0.0:
+            return
+        n = max(1, int(np.ceil(span / HEAT_MAX_DT_S - 1e-9)))
+        times = np.linspace(self.t, t, n + 1)
+        q = [self.flux(tk) for tk in times]
+        for k in range(n):
+            self.u, radiated = conduction.advance(self.grid, self.u, q[k], q[k + 1], times[k + 1] - times[k],
+                                                  self.emissivity)
+            self.radiated += radiated
+            self.absorbed += 0.5 * (q[k] + q[k + 1]) * (times[k + 1] - times[k])
+        self.t = t
+        self.steps = [st for st in self.steps if st[1] >= t]
+
+
+class _Run:
+    """State of one run: the sinks, the heat-flux peak search, the station after release."""
+
+    def __init__(self, scenario: Scenario, sinks):
+        self.scenario = scenario
+        self.sinks = sinks
+        self.samples: list[Sample] = []
+        self.events: list[Event] = []
+        self.peak_q = -1.0             # largest step-end heat flux so far (W/m²)
+        self.peak_window: list = []    # (t_start, t_end, dense output) of the steps around it
+        self.peak_pending = False      # the step after the best one is still to come
+        self.station: tuple | None = None  # (t, r, v) of the station at release
+        self.heat: _HeatShield | None = None
+
+    def emit_event(self, event: Event):
+        self.events.append(event)
+        for sink in self.sinks:
+            sink.event(event)
+
+    def emit(self, phase: _Phase, t: float, y: np.ndarray):
+        heat = self.heat
+        if phase.name == "reentry" and heat.t is not None:
+            heat.advance_to(t)
+        sample = make_sample(self.scenario, phase, t, y, self.station_at(t) if phase.name == "reentry" else None,
+                             (heat.u.copy(), heat.absorbed, heat.radiated))
+        self.samples.append(sample)
+        for sink in self.sinks:
+            sink.sample(sample)
+
+    def station_at(self, t: float):
+        if self.station is None:
+            return None
+        t0, r0, v0 = self.station
+        return kepler_step(r0, v0, self.scenario.mu, t - t0)
+
+
+def capsule_heat_flux(chain: ch.Chain, nose_radius: float, y: np.ndarray) -> float:
+    """Sutton–Graves heat flux (W/m²) at the capsule for the chain's state y."""
+    n = chain.links
+    radius, theta, radius_dot, theta_dot = y[0], y[1], y[n + 2], y[n + 3]
+    w_t = radius * (theta_dot - chain.rotation)  # along-track wind-relative speed (eq. 12)
+    density = chain.atmosphere.properties(np.array([radius - chain.earth_radius]))[0][0]
+    return float(sutton_graves(density, np.hypot(radius_dot, w_t), nose_radius))
+
+
+def make_sample(scenario: Scenario, phase: _Phase, t: float, y: np.ndarray, station, heat) -> Sample:
+    """Evaluate everything a sample holds at state y of the phase's chain; heat = (profile, absorbed, radiated)."""
+    chain = phase.chain
+    f = ch.evaluate(chain, y)
+    n_tether = phase.links
+    n_q = chain.links + 2
+    if phase.name == "swing":
+        # the tether is the rigid rod to the station: its N+1 nodes are evenly spaced along it
+        frac = np.linspace(0.0, 1.0, n_tether + 1)[:, None]
+        nodes_r = f.r[0] + frac * (f.r[1] - f.r[0])
+        nodes_v = f.v[0] + frac * (f.v[1] - f.v[0])
+        station_r, station_v = f.r[1], f.v[1]
+        q = np.concatenate((y[:2], np.full(n_tether, y[2])))
+        q_dot = np.concatenate((y[3:5], np.full(n_tether, y[5])))
+        tension = np.full(n_tether, f.tension[0])
+    else:
+        nodes_r, nodes_v = f.r, f.v
+        station_r, station_v = station if station is not None else (np.full(2, np.nan), np.full(2, np.nan))
+        q, q_dot = y[:n_q], y[n_q:]
+        tension = f.tension
+    radius, radius_dot = y[0], y[n_q]
+    speed = float(np.hypot(*f.v[0]))
+    return Sample(
+        t=float(t),
+        phase=phase.name,
+        q=q,
+        q_dot=q_dot,
+        nodes_r=nodes_r,
+        nodes_v=nodes_v,
+        station_r=np.asarray(station_r, float),
+        station_v=np.asarray(station_v, float),
+        altitude=float(radius - scenario.earth_radius),
+        speed=speed,
+        relative_speed=f.relative_speed,
+        flight_path_angle=float(np.arcsin(np.clip(radius_dot / speed, -1.0, 1.0))),
+        drag=float(np.hypot(*f.capsule_drag)),
+        tether_force=float(np.hypot(*f.tether_force)),
+        tension=tension,
+        knudsen=f.knudsen,
+        cd=f.cd,
+        heat_flux=float(sutton_graves(f.density, f.relative_speed, scenario.nose_radius)),
+        energy=ch.energy(chain, f.r, f.v),
+        angular_momentum=ch.angular_momentum(chain, f.r, f.v),
+        earth_angle=float(scenario.earth_rotation * t),
+        temperature=heat[0],
+        absorbed_heat=float(heat[1]),
+        radiated_heat=float(heat[2]),
+    )
+
+
+def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict) -> tuple[str, float, np.ndarray]:
+    """Integrate one phase from (t0, y0) until an event in ``events`` (name -> g(y)) or the time limit.
+
+    Emits the samples on the output grid and returns (stop name, t, y) at the stop.
+    """
+    scenario = run.scenario
+    chain = phase.chain
+    n_q = chain.links + 2
+    solver = DOP853(lambda t, y: ch.derivatives(t, y, chain), t0, y0, scenario.max_time,
+                    rtol=scenario.rtol, atol=_tolerances(y0, n_q, scenario.rtol))
+    step = scenario.output_step
+    next_k = int(np.floor(t0 / step)) + 1
+    g_old = {name: g(y0) for name, g in events.items()}
+    heating = phase.name == "reentry"
+    while True:
+        t_old = solver.t
+        try:
+            message = solver.step()
+        except (np.linalg.LinAlgError, FloatingPointError, ValueError) as err:
+            message = str(err)
+            solver.status = "failed"
+        if solver.status == "failed":
+            return f"integrator failure: {message}", solver.t, solver.y
+        sol = solver.dense_output()
+        t_new = solver.t
+        # events located inside this step: the earliest one stops the phase
+        stop = None
+        for name, g in events.items():
+            g_new = g(solver.y)
+            if np.sign(g_new) != np.sign(g_old[name]) and g_new != 0 or g_new == 0 != g_old[name]:
+                t_ev = brentq(lambda t: g(sol(t)), t_old, t_new, xtol=1e-9, rtol=1e-13)
+                if stop is None or t_ev < stop[1]:
+                    stop = (name, t_ev)
+            g_old[name] = g_new
+        t_end = stop[1] if stop else t_new
+        if heating:
+            run.heat.steps.append((t_old, t_new, sol))
+        while next_k * step <= t_end:
+            run.emit(phase, next_k * step, sol(next_k * step))
+            next_k += 1
+        if heating:
+            _track_peak(run, chain, t_old, t_end, sol)
+        if stop:
+            return stop[0], stop[1], sol(stop[1])
+        if solver.status == "finished":
+            return "time limit", t_new, solver.y
+
+
+def _track_peak(run: _Run, chain: ch.Chain, t_old: float, t_end: float, sol):
+    """Keep the dense outputs of the two steps around the largest step-end heat flux seen so far.
+
+    The peak lies in the step that ends at the largest step-end value or in the step after it.
+    """
+    q_end = capsule_heat_flux(chain, run.scenario.nose_radius, sol(t_end))
+    step = (t_old, t_end, sol)
+    if q_end > run.peak_q:
+        run.peak_q, run.peak_window, run.peak_pending = q_end, [step], True
+    elif run.peak_pending:
+        run.peak_window.append(step)
+        run.peak_pending = False
+
+
+def _refine_peak(run: _Run, chain: ch.Chain):
+    """Return (t, heat flux, state) of the peak heat flux, refined on the stored dense outputs."""
+    best = None
+    for t_a, t_b, sol in run.peak_window:
+        if t_b <= t_a:
+            continue
+        res = minimize_scalar(lambda t: -capsule_heat_flux(chain, run.scenario.nose_radius, sol(t)),
+                              bounds=(t_a, t_b), method="bounded", options={"xatol": 1e-6})
+        for t in (res.x, t_a, t_b):
+            q = capsule_heat_flux(chain, run.scenario.nose_radius, sol(t))
+            if best is None or q > best[1]:
+                best = (float(t), q, sol(t))
+    return best
+
+
+def simulate(scenario: Scenario, sinks=()) -> Result:
+    """Run the scenario: swing (unless the release state is given), release, reentry to the end altitude.
+
+    Each sink's ``start`` is called first, then ``sample`` and ``event`` as the run is integrated, and
+    ``finish`` with the Result last, also when the run fails or is interrupted (KeyboardInterrupt: the
+    result's stop_reason is "interrupted").
+    """
+    sinks = tuple(sinks)
+    for sink in sinks:
+        sink.start(scenario)
+    atmosphere = atmosphere_model(scenario.atmosphere)
+    run = _Run(scenario, sinks)
+    reentry = _Phase("reentry", reentry_chain(scenario, atmosphere), scenario.links)
+    run.heat = _HeatShield(scenario, reentry.chain)
+    release = {}
+    stop, t_stop, y_stop = "interrupted", 0.0, None
+    try:
+        if scenario.swing:
+            phase = _Phase("swing", swing.dumbbell(scenario.mu, scenario.earth_radius, scenario.tether_length,
+                                                    scenario.capsule_mass, scenario.station_mass,
+                                                    atmosphere_model("none")), scenario.links)
+            y0 = swing.swing_start_state(scenario.mu, scenario.earth_radius + scenario.orbit_altitude,
+                                         scenario.tether_length, scenario.capsule_mass, scenario.station_mass,
+                                         scenario.swing_start)
+            run.emit_event(Event(0.0, "swing_start", "tether at swing_start_deg from the local vertical"))
+            run.emit(phase, 0.0, y0)
+            stop, t_stop, y_stop = _integrate(run, phase, 0.0, y0, {"release": lambda y: y[2]})
+            if stop != "release":
+                return _finish(run, reentry, stop, t_stop, y_stop, release)
+            f = ch.evaluate(phase.chain, y_stop)
+            run.station = (t_stop, f.r[1].copy(), f.v[1].copy())
+            release["station_apsides"] = apsides(f.r[1], f.v[1], scenario.mu)
+            release["swing_duration"] = t_stop
+            y_release = swing.tether_at_release(y_stop, scenario.links)
+        else:
+            t_stop = 0.0
+            y_release = swing.given_release_state(scenario.earth_radius, scenario.release_altitude,
+                                                  scenario.release_speed, scenario.release_flight_path_angle,
+                                                  scenario.links)
+        run.emit(reentry, t_stop, y_release)
+        run.heat.t = t_stop
+        release["sample"] = run.samples[-1]
+        run.emit_event(Event(t_stop, "release", "tether cut at the station" if scenario.swing else
+                             "release state given in the scenario"))
+        end_h = scenario.end_altitude
+        r_e = scenario.earth_radius
+        events = {"end altitude": lambda y: y[0] - r_e - end_h}
+        n = scenario.links
+        if n:
+            events["ground"] = lambda y: _lowest_node_radius(reentry.chain, y) - r_e
+        stop, t_stop, y_stop = _integrate(run, reentry, t_stop, y_release, events)
+        if stop == "end altitude" and end_h == 0.0:
+            stop = "ground"
+        return _finish(run, reentry, stop, t_stop, y_stop, release)
+    except KeyboardInterrupt:
+        return _finish(run, reentry, "interrupted", t_stop, None, release)
+
+
+def _lowest_node_radius(chain: ch.Chain, y: np.ndarray) -> float:
+    r, *_ = ch.node_states(chain, y)
+    return float(np.sqrt(np.min(np.einsum("ik,ik->i", r, r))))
+
+
+def _finish(run: _Run, reentry: _Phase, stop: str, t_stop: float, y_stop, release: dict) -> Result:
+    """Emit the last sample and the end events, build the Result and hand it to the sinks."""
+    scenario = run.scenario
+    if y_stop is not None and run.samples and t_stop > run.samples[-1].t:
+        phase = reentry if "sample" in release else run.samples[-1].phase
+        if isinstance(phase, str):  # the swing never reached release
+            phase = _Phase("swing", swing.dumbbell(scenario.mu, scenario.earth_radius, scenario.tether_length,
+                                                    scenario.capsule_mass, scenario.station_mass,
+                                                    atmosphere_model("none")), scenario.links)
+        run.emit(phase, t_stop, y_stop)
+    peak = _refine_peak(run, reentry.chain) if run.peak_window else None
+    if peak is not None:
+        run.emit_event(Event(peak[0], "peak_heat_flux", f"{peak[1]:.6g} W/m²"))
+    reason = stop.split(":")[0]
+    run.emit_event(Event(run.samples[-1].t if run.samples else 0.0, "end", stop))
+    summary = _summary(run, stop, reason, release, peak)
+    result = build_result(scenario, run.samples, run.events, summary, run.heat.grid.x)
+    for sink in run.sinks:
+        sink.finish(result)
+    return result
+
+
+def _summary(run: _Run, stop: str, reason: str, release: dict, peak) -> MappingProxyType:
+    scenario = run.scenario
+    samples = run.samples
+    rel = release.get("sample")
+    reentry = [s for s in samples if s.phase == "reentry"]
+    apsis = release.get("station_apsides")
+    out = {
+        "scenario": scenario.name,
+        "links": scenario.links,
+        "tether_length_km": scenario.tether_length / 1e3,
+        "tether_diameter_mm": scenario.tether_diameter * 1e3,
+        "tether_mass_kg": scenario.tether_mass,
+        "swing_duration_s": release.get("swing_duration"),
+        "release_time_s": rel.t if rel else None,
+        "release_altitude_km": rel.altitude / 1e3 if rel else None,
+        "release_speed_m_s": rel.speed if rel else None,
+        "release_relative_speed_m_s": rel.relative_speed if rel else None,
+        "release_flight_path_angle_deg": float(np.degrees(rel.flight_path_angle)) if rel else None,
+        "station_perigee_km": (apsis[0] - scenario.earth_radius) / 1e3 if apsis else None,
+        "station_apogee_km": (apsis[1] - scenario.earth_radius) / 1e3 if apsis else None,
+        "peak_heat_flux_W_m2": peak[1] if peak else None,
+        "peak_heat_flux_time_s": peak[0] if peak else None,
+        "peak_heat_flux_altitude_km": (peak[2][0] - scenario.earth_radius) / 1e3 if peak else None,
+        "flight_time_s": samples[-1].t - rel.t if rel and samples else None,
+        "end_altitude_km": samples[-1].altitude / 1e3 if samples else None,
+        "end_speed_m_s": samples[-1].speed if samples else None,
+        "peak_surface_temperature_K": max(s.surface_temperature for s in samples) if samples else None,
+        "peak_back_face_temperature_K": max(s.back_face_temperature for s in samples) if samples else None,
+        "absorbed_heat_J_m2": samples[-1].absorbed_heat if samples else None,
+        "stop_reason": reason,
+        "stop_message": STOP_MESSAGES.get(reason, reason) + (stop[len(reason):] if len(stop) > len(reason) else ""),
+        "max_energy_change_rel": _max_change([s.energy for s in reentry]),
+        "max_angular_momentum_change_rel": _max_change([s.angular_momentum for s in reentry]),
+    }
+    return MappingProxyType(out)
+
+
+def _max_change(values) -> float | None:
+    """Largest relative change of a conserved quantity over the series, relative to its first value."""
+    if len(values) < 2:
+        return None
+    v = np.asarray(values)
+    return float(np.max(np.abs(v - v[0])) / abs(v[0]))
