@@ -62,7 +62,10 @@ class ProgressBar:
     def finish(self, result):
         if result.stop_reason == "end altitude":
             self.bar.update(100 - self.bar.n)
-        self.bar.close()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _format_value(v) -> str:

@@ -32,12 +32,19 @@ STOP_MESSAGES = {
 
 
 class Sink(Protocol):
-    """What a recorder, viewer or progress bar implements to follow a run."""
+    """What a recorder, viewer or progress bar implements to follow a run.
+
+    ``start`` comes first, then ``sample`` and ``event`` in the order the run produces them, then
+    ``finish`` with the Result (also for a failed or interrupted run), and ``close`` last, always, even
+    when the run raised: a recorder finalises its file there (``close`` must tolerate a missing
+    ``finish``).
+    """
 
     def start(self, scenario: Scenario) -> None: ...
     def sample(self, sample: Sample) -> None: ...
     def event(self, event: Event) -> None: ...
     def finish(self, result: Result) -> None: ...
+    def close(self) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -293,12 +300,20 @@ def simulate(scenario: Scenario, sinks=()) -> Result:
     """Run the scenario: swing (unless the release state is given), release, reentry to the end altitude.
 
     Each sink's ``start`` is called first, then ``sample`` and ``event`` as the run is integrated, and
-    ``finish`` with the Result last, also when the run fails or is interrupted (KeyboardInterrupt: the
-    result's stop_reason is "interrupted").
+    ``finish`` with the Result, also when the run fails or is interrupted (KeyboardInterrupt: the
+    result's stop_reason is "interrupted"), then ``close``, always.
     """
     sinks = tuple(sinks)
-    for sink in sinks:
-        sink.start(scenario)
+    try:
+        for sink in sinks:
+            sink.start(scenario)
+        return _simulate(scenario, sinks)
+    finally:
+        for sink in sinks:
+            sink.close()
+
+
+def _simulate(scenario: Scenario, sinks: tuple) -> Result:
     atmosphere = atmosphere_model(scenario.atmosphere)
     run = _Run(scenario, sinks)
     reentry = _Phase("reentry", reentry_chain(scenario, atmosphere), scenario.links)

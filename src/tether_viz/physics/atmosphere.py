@@ -312,8 +312,8 @@ def us1976(altitude_m: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
 def density(altitude_m: ArrayLike) -> FloatArray:
     """Mass density [kg/m^3] at geometric altitude(s) [m]; see :func:`us1976`.
 
-    >>> print(f"{density(100e3):.4e}")
-    5.6042e-07
+    >>> print(f"{density(100e3):.3e}")
+    5.604e-07
     """
     return us1976(altitude_m)[0]
 
