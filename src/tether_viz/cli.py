@@ -96,11 +96,85 @@ def json_ready(summary) -> dict:
     return out
 
 
+def _recorders(args, scenario):
+    """The recorder sinks asked for by --rrd/--mcap/--no-rrd/--no-mcap (default: both, under recordings/)."""
+    sinks, paths = [], []
+    stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario.name) or "run"
+    if not args.no_rrd:
+        from tether_viz.record.rrd import RerunRecorder
+
+        paths.append(Path(args.rrd or f"recordings/{stem}.rrd"))
+        sinks.append(RerunRecorder(paths[-1]))
+    if not args.no_mcap:
+        from tether_viz.record.mcap_log import McapRecorder
+
+        paths.append(Path(args.mcap or f"recordings/{stem}.mcap"))
+        sinks.append(McapRecorder(paths[-1]))
+    for path in paths:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with open(path, "ab"):
+                pass
+        except OSError as err:
+            raise RecorderPathError(f"cannot write the recording {path}: {err.strerror}") from None
+    return sinks, paths
+
+
+class RecorderPathError(Exception):
+    """A recording path that cannot be written."""
+
+
+def cmd_check(args) -> int:
+    """Evaluate expectations on a recording: 0 all hold, 1 some fail (table), 2 unreadable/bad input."""
+    from tether_viz import checks, recording
+
+    exprs = [(e, "") for e in args.expect or []]
+    try:
+        for f in args.file or []:
+            exprs.extend(checks.load_expectations(f))
+    except checks.ExpectationError as err:
+        print(f"tether-viz check: error: {err}", file=sys.stderr)
+        return 2
+    if not exprs:
+        print("tether-viz check: error: give at least one --expect EXPR or --file EXPECTATIONS.toml", file=sys.stderr)
+        return 2
+    try:
+        rec = recording.load_recording(args.recording, salvage=args.salvage)
+    except recording.RecordingError as err:
+        print(f"tether-viz check: error: {err}", file=sys.stderr)
+        return 2
+    if not rec.complete and not args.allow_incomplete:
+        print(f"tether-viz check: error: {args.recording}: the recording is incomplete (the run never wrote its "
+              f"summary: killed or crashed after {len(rec.result.series['t'])} samples); pass --allow-incomplete "
+              "to check what it holds", file=sys.stderr)
+        return 2
+    ev = checks.Evaluator(checks.recording_data(rec))
+    outcomes = []
+    try:
+        for expr, note in exprs:
+            outcomes.append(ev.evaluate(expr, note))
+    except checks.ExpectationError as err:
+        print(f"tether-viz check: error: {err}", file=sys.stderr)
+        return 2
+    failed = [o for o in outcomes if not o.ok]
+    if failed:
+        print(checks.table(failed))
+        print(f"{len(failed)} of {len(outcomes)} expectations failed on {args.recording}")
+        return 1
+    if not args.quiet:
+        print(checks.table(outcomes))
+    print(f"all {len(outcomes)} expectations hold on {args.recording}")
+    return 0
+
+
 def cmd_run(args) -> int:
     from tether_viz.simulate import simulate
 
     scenario = _scenario(args.scenario)
-    result = simulate(scenario, sinks=[ProgressBar(enabled=not args.quiet)])
+    sinks, written = _recorders(args, scenario)
+    result = simulate(scenario, sinks=[ProgressBar(enabled=not args.quiet), *sinks])
+    for path in written:
+        print(f"tether-viz: wrote {path}", file=sys.stderr)
     if args.json:
         print(json.dumps(json_ready(result.summary), indent=2))
     else:
@@ -128,7 +202,28 @@ def build_parser() -> argparse.ArgumentParser:
                      "20 km / 1 mm case)")
     run.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--rrd", metavar="PATH", help="write the Rerun recording here (default: recordings/NAME.rrd)")
+    run.add_argument("--mcap", metavar="PATH", help="write the MCAP recording here (default: recordings/NAME.mcap)")
+    run.add_argument("--no-rrd", action="store_true", help="do not write a Rerun recording")
+    run.add_argument("--no-mcap", action="store_true", help="do not write an MCAP recording")
     run.set_defaults(func=cmd_run)
+
+    check = sub.add_parser("check", help="check expectations on the values logged in a recording",
+                           description="Evaluate expectations on a recording (.mcap or .rrd), e.g. "
+                                       "--expect 'max(capsule.surface_temperature_K) < 1900' or "
+                                       "--expect '1e6 < summary.peak_heat_flux_W_m2 < 2e6'. Names: summary.KEY, "
+                                       "capsule.FIELD (/capsule/state), station.FIELD (/station/state); reduce a "
+                                       "series with max, min, final, first or mean. Exit 0 when all hold, 1 when "
+                                       "some fail, 2 for an unreadable or incomplete recording or a bad expectation.")
+    check.add_argument("recording", metavar="RECORDING", help=".mcap or .rrd file written by tether-viz run")
+    check.add_argument("--expect", action="append", metavar="EXPR", help="an expectation (repeatable)")
+    check.add_argument("--file", action="append", metavar="EXPECTATIONS.toml",
+                       help="a TOML file of [[expect]] tables with expr (and note) (repeatable)")
+    check.add_argument("--salvage", action="store_true", help="read the intact prefix of a truncated recording")
+    check.add_argument("--allow-incomplete", action="store_true",
+                       help="check a recording whose run never finished (no summary)")
+    check.add_argument("-q", "--quiet", action="store_true", help="print only the verdict when all hold")
+    check.set_defaults(func=cmd_check)
     return parser
 
 
@@ -137,6 +232,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
+    except RecorderPathError as err:
+        print(f"tether-viz: error: {err}", file=sys.stderr)
+        return 2
     except ScenarioError as err:
         print(f"tether-viz: error: {err}", file=sys.stderr)
         return 2

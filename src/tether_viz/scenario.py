@@ -96,7 +96,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "end_altitude_km": Key(float, c.END_ALTITUDE_KM, "stop when the capsule descends through this altitude (km)", 0, 100000),
         "max_time_s": Key(float, 20000.0, "bound on simulated time from the start of the run (s)", 0, 1e7, True),
         "output_step_s": Key(float, 1.0, "sampling interval of the stored and recorded series (s)", 0, 1e5, True),
-        "rtol": Key(float, 1e-9, "relative tolerance of the integrator", 1e-14, 1e-3),
+        "rtol": Key(float, 1e-7, "relative tolerance of the reentry integrator (the swing always uses 1e-10)", 1e-14, 1e-3),
+        "method": Key(str, "RK45", "scipy integrator of the reentry (explicit Runge–Kutta: RK45 is the fastest here, "
+                      "DOP853 the most accurate at tight tolerances)", choices=("RK45", "DOP853", "LSODA")),
     },
 }
 
@@ -143,6 +145,7 @@ class Scenario:
     max_time: float
     output_step: float
     rtol: float
+    method: str
     source: str = "<scenario>"
     text: str = ""
     values: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), compare=False)
@@ -350,6 +353,7 @@ def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
         max_time=run["max_time_s"],
         output_step=run["output_step_s"],
         rtol=run["rtol"],
+        method=run["method"],
         source=source,
         text=text,
         values=MappingProxyType(values),

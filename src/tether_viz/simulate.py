@@ -11,7 +11,7 @@ from types import MappingProxyType
 from typing import Protocol
 
 import numpy as np
-from scipy.integrate import DOP853
+from scipy.integrate import DOP853, LSODA, RK45
 from scipy.optimize import brentq, minimize_scalar
 
 from tether_viz.physics import chain as ch
@@ -81,6 +81,10 @@ def _tolerances(y0: np.ndarray, n_q: int, rtol: float) -> np.ndarray:
     scale = np.concatenate(([radius], np.ones(n_q - 1), [speed], np.full(n_q - 1, speed / radius)))
     return rtol * scale
 
+
+METHODS = {"RK45": RK45, "DOP853": DOP853, "LSODA": LSODA}
+SWING_RTOL = 1e-10
+"""Relative tolerance of the swing phase (a few dozen steps; it sets the release state)."""
 
 HEAT_MAX_DT_S = 1.0
 """Largest conduction time step (s); tests/test_simulate_heat.py shows the peak surface temperature converged
@@ -227,8 +231,12 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
     scenario = run.scenario
     chain = phase.chain
     n_q = chain.links + 2
-    solver = DOP853(lambda t, y: ch.derivatives(t, y, chain), t0, y0, scenario.max_time,
-                    rtol=scenario.rtol, atol=_tolerances(y0, n_q, scenario.rtol))
+    if phase.name == "swing":  # short and smooth: integrate it tightly, its end is the release state
+        method, rtol = DOP853, SWING_RTOL
+    else:
+        method, rtol = METHODS[scenario.method], scenario.rtol
+    solver = method(lambda t, y: ch.derivatives(t, y, chain), t0, y0, scenario.max_time,
+                    rtol=rtol, atol=_tolerances(y0, n_q, rtol))
     step = scenario.output_step
     next_k = int(np.floor(t0 / step)) + 1
     g_old = {name: g(y0) for name, g in events.items()}

@@ -1,7 +1,8 @@
 """U.S. Standard Atmosphere 1976 (COESA 1976, NOAA-S/T 76-1562), 0-1000 km geometric altitude.
 
-The model is evaluated once at import on a uniform 10 m grid and then read by
-linear interpolation, so a call costs a few microseconds.
+The model is evaluated once at import (about 0.05-0.1 s) on a uniform 10 m grid and then
+read by linear interpolation: a call costs about ten numpy operations whatever the altitudes.
+The interpolated values are within 3e-5 of the exact model (worst at the 11 km' lapse-rate kink).
 
 * 0-86 km: seven layers that are linear in molecular-scale temperature versus
   geopotential altitude, hydrostatic pressure with constant molecular weight,
@@ -12,19 +13,20 @@ linear interpolation, so a call costs a few microseconds.
   report's diffusion / vertical-transport equations, integrated by the
   trapezoidal rule on the same 10 m grid.  Mass density is ``sum(n_i M_i) / N_A``.
 
-Where the report leaves the mean molecular weight ``M`` of the eddy-diffusion
-term open, this module uses ``M0`` up to 100 km and, above, ``M_N2`` for O and O2
-(whose diffusion background is N2) and the mean of N2+O+O2 for Ar and He (whose
-background is that mixture).  That is the reading that reproduces the report's
-Table VIII number densities to their printed four figures; ``M_N2`` throughout
-is 2-8 % off and ``M0`` throughout 2-3 % off between 100 and 1000 km.
+For the mean molecular weight ``M`` in the eddy-diffusion term this module uses
+``M0`` up to 100 km and, above, ``M_N2`` for O and O2 (whose diffusion background
+is N2) and the mean of N2+O+O2 for Ar and He (whose background is that mixture).
+That reading reproduces the report's Table VIII number densities to their printed
+four figures; implementations differ here, and ``M_N2`` throughout is 2-8 % off,
+``M0`` throughout 1-3 % off, between 100 and 1000 km.
 
 Mean free path is ``L = sqrt(2) / (2 pi sigma^2 n)`` with ``n`` the total number
 density.  Outside the model range: altitudes below 0 m return the 0 m values
 (the simulator stops at the ground); above 1000 km the density is continued
 exponentially with the local density scale height at 1000 km, temperature and
 composition stay those of 1000 km (so the mean free path grows as ``1/rho``).
-NaN altitudes give NaN; no input raises.
+NaN altitudes give NaN; no input raises (numpy may warn: 'invalid value in cast' for NaN,
+overflow of the mean free path beyond ~1.6e5 km; +inf and |Z| > 9e19 m give meaningless values).
 """
 
 from __future__ import annotations
@@ -80,9 +82,10 @@ _MRATIO = np.array(
 
 # --- 86-1000 km: Table 5 levels Z_7..Z_12 [m] and Table 2 cat. III temperature constants -----
 _Z7, _Z8, _Z9, _Z10, _Z11, _Z12 = 86.0e3, 91.0e3, 110.0e3, 120.0e3, 500.0e3, 1000.0e3
-_T_C = 263.1905  # elliptical segment 91-110 km: centre temperature T_c [K], Part 1 text
-_A_ELL = -76.3232  # elliptical segment: temperature semi-axis A [K], Part 1 text
-_a_ELL = -19.9429e3  # elliptical segment: altitude semi-axis a [m], Part 1 text
+# elliptical segment 91-110 km, T = T_c + A sqrt(1 - ((Z - Z_8) / a)^2), Part 1 text (Table 5)
+_T_C = 263.1905  # T_c [K]
+_ELL_A = -76.3232  # A [K]
+_ELL_SCALE = -19.9429e3  # a [m]
 _T9 = 240.0  # kinetic temperature at Z_9 = 110 km [K], Table 2 cat. III
 _L_K9 = 12.0e-3  # dT/dZ on 110-120 km [K/m], Table 5
 _T_INF = 1000.0  # exospheric temperature T_inf [K], Table 2 cat. III
@@ -96,8 +99,8 @@ _Z_K_BREAK, _Z_K_ZERO = 95.0e3, 115.0e3  # K decays from K7 at 95 km to 0 at 115
 _DIFF_A = {"O": 6.986e20, "O2": 4.863e20, "Ar": 4.487e20, "He": 1.7e21, "H": 3.305e21}
 _DIFF_B = {"O": 0.75, "O2": 0.75, "Ar": 0.87, "He": 0.691, "H": 0.5}
 _ALPHA = {"O": 0.0, "O2": 0.0, "Ar": 0.0, "He": -0.40, "H": -0.25}  # thermal diffusion, Table 6
-# vertical transport v_i/(D_i+K) = Q (Z-U)^2 exp(-W (Z-U)^3) [+ q (u-Z)^2 exp(-w (u-Z)^3)],
-# eq. (7): Q, W [1/m^3], U [m]; used from 86 to 150 km (neglected above)
+# vertical transport v_i/(D_i+K) = Q (Z-U)^2 exp(-W (Z-U)^3) [+ q (u-Z)^2 exp(-w (u-Z)^3)]
+# (Part 1 transport term): Q, W [1/m^3], U [m]; used from 86 to 150 km, neglected above
 _Q = {"O": -5.809644e-13, "O2": 1.366212e-13, "Ar": 9.434079e-14, "He": -2.457369e-13}
 _U = {"O": 56.90311e3, "O2": 86.0e3, "Ar": 86.0e3, "He": 86.0e3}
 _W = {"O": 2.706240e-14, "O2": 8.333333e-14, "Ar": 8.333333e-14, "He": 6.666667e-13}
@@ -179,10 +182,10 @@ def _upper_profile(step: float) -> tuple[FloatArray, FloatArray, FloatArray, Flo
     # kinetic temperature and its gradient, Table 5 segments
     t = np.full_like(z, _T7)
     dtdz = np.zeros_like(z)
-    x = (z[i8:i9] - _Z8) / _a_ELL
+    x = (z[i8:i9] - _Z8) / _ELL_SCALE
     root = np.sqrt(1.0 - x * x)
-    t[i8:i9] = _T_C + _A_ELL * root
-    dtdz[i8:i9] = -(_A_ELL / _a_ELL) * x / root
+    t[i8:i9] = _T_C + _ELL_A * root
+    dtdz[i8:i9] = -(_ELL_A / _ELL_SCALE) * x / root
     t[i9:i10] = _T9 + _L_K9 * (z[i9:i10] - _Z9)
     dtdz[i9:i10] = _L_K9
     ratio = (_R0 + _Z10) / (_R0 + z[i10:])
@@ -193,12 +196,12 @@ def _upper_profile(step: float) -> tuple[FloatArray, FloatArray, FloatArray, Flo
     g_rt = _G0 * (_R0 / (_R0 + z)) ** 2 / (_R_STAR * t)  # g / (R* T) [kmol/(kg m)]
     eddy = np.zeros_like(z)
     eddy[:i95] = _K7
-    zk = (z[i95:i115] - _Z_K_BREAK) / 1.0e3
+    zk = (z[i95:i115] - _Z_K_BREAK) / 1.0e3  # eq. (7b) is written with Z in km
     eddy[i95:i115] = _K7 * np.exp(1.0 - 400.0 / (400.0 - zk * zk))
 
     def profile(n7: float, f: FloatArray, jump_100: float) -> FloatArray:
-        # n_i = n_i7 (T7 / T) exp(-int f dZ); trapezoid with the right-hand limit of f used
-        # on the intervals above 100 km, where the molecular weight steps by jump_100 / (g/R*T)
+        # n_i = n_i7 (T7 / T) exp(-int_Z7^Z f dZ) by the trapezoidal rule; f steps by jump_100
+        # at 100 km (M0 -> the weight above), so the intervals above use its right-hand limit
         integral = _cumulative_trapezoid(f, step)
         integral[i100 + 1 :] += 0.5 * step * jump_100
         return n7 * (_T7 / t) * np.exp(-integral)
@@ -209,10 +212,11 @@ def _upper_profile(step: float) -> tuple[FloatArray, FloatArray, FloatArray, Flo
     def diffusing(
         species: str, mass: float, n_bkg: FloatArray, m_bkg_above: FloatArray | float
     ) -> FloatArray:
-        # eq. (36): f = g/(R*T) D/(D+K) (M_i + M K/D + alpha_i R* dT/dZ / g) + v_i/(D+K)
+        # report eq. (36): f = g/(R*T) D/(D+K) (M_i + M K/D + alpha_i R* dT/dZ / g) + v_i/(D+K)
         diff = _DIFF_A[species] / n_bkg * (t / 273.15) ** _DIFF_B[species]
         m_bkg = np.where(below_100, _M0, m_bkg_above)
-        f = (g_rt * (diff * mass + eddy * m_bkg) + _ALPHA[species] * dtdz / t * diff) / (diff + eddy)
+        alpha_term = _ALPHA[species] * dtdz / t * diff
+        f = (g_rt * (diff * mass + eddy * m_bkg) + alpha_term) / (diff + eddy)
         m_step = np.broadcast_to(m_bkg_above, z.shape)[i100] - _M0
         jump_100 = g_rt[i100] * eddy[i100] * m_step / (diff[i100] + eddy[i100])
         dz = z[: i150 + 1] - _U[species]
@@ -229,7 +233,9 @@ def _upper_profile(step: float) -> tuple[FloatArray, FloatArray, FloatArray, Flo
     n_ar = diffusing("Ar", _M_AR, n_mix, m_mix)
     n_he = diffusing("He", _M_HE, n_mix, m_mix)
 
-    # atomic hydrogen: flux-limited diffusion 150-500 km, diffusive equilibrium above
+    # atomic hydrogen (report Part 1): with tau = int_Z11^Z M_H g / (R* T) dZ,
+    # n_H = [n_H11 - int_Z11^Z phi / D_H (T / T11)^(1+alpha) e^tau dZ] (T11 / T)^(1+alpha) e^-tau
+    # on 150-500 km (upward flux phi), and diffusive equilibrium (no flux term) above Z11 = 500 km
     t_h = t[i150:]
     tau = _cumulative_trapezoid(_M_H * g_rt[i150:], step)
     tau -= tau[i500 - i150]

@@ -1,0 +1,171 @@
+"""McapRecorder: a simulate() sink that streams each sample into an indexed, chunked, zstd MCAP file.
+
+JSON messages with JSON schemas (msgspec-encoded); the 3-D scene uses Foxglove's well-known
+``foxglove.SceneUpdate`` and ``foxglove.FrameTransforms`` (schemas vendored under ``schemas/``), so the
+file opens in Foxglove and Lichtblick. Log times are nanoseconds since 1970 of ``scenario.epoch + t``.
+The file is opened unbuffered and the writer closes a chunk every ``MCAP_CHUNK_SIZE`` bytes, so a
+killed run loses at most that open chunk; ``tether_viz.recording.salvage`` recovers the written prefix.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import msgspec
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from tether_viz.record import channels as C
+
+_ENC = msgspec.json.Encoder()
+
+
+def _time(t_ns: int) -> dict:
+    return {"sec": t_ns // 1_000_000_000, "nsec": t_ns % 1_000_000_000}
+
+
+def _graticule_lines(radius_km: float, color: dict, step_deg: int = 30, n: int = 72) -> list:
+    lines = []
+    for lon in range(0, 360, step_deg):
+        lat = np.linspace(-np.pi / 2, np.pi / 2, n // 2 + 1)
+        lo = np.radians(lon)
+        pts = np.stack([np.cos(lat) * np.cos(lo), np.cos(lat) * np.sin(lo), np.sin(lat)], 1) * radius_km
+        lines.append(pts)
+    for la in range(-60, 90, step_deg):
+        lon = np.linspace(0, 2 * np.pi, n + 1)
+        la_r = np.radians(la)
+        pts = np.stack([np.cos(la_r) * np.cos(lon), np.cos(la_r) * np.sin(lon), np.full_like(lon, np.sin(la_r))], 1)
+        lines.append(pts * radius_km)
+    return [{"type": 0, "pose": _IDENTITY, "thickness": 1.5, "scale_invariant": True,
+             "points": [{"x": float(p[0]), "y": float(p[1]), "z": float(p[2])} for p in pts],
+             "color": color, "colors": [], "indices": []} for pts in lines]
+
+
+_IDENTITY = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+
+
+def _pose(p) -> dict:
+    return {"position": {"x": p[0], "y": p[1], "z": p[2]}, "orientation": _IDENTITY["orientation"]}
+
+
+class McapRecorder:
+    """Write the run to ``path`` (.mcap) as it is simulated. See the README's topic table."""
+
+    def __init__(self, path, chunk_size: int = C.MCAP_CHUNK_SIZE):
+        self.path = Path(path)
+        self.chunk_size = chunk_size
+        self.writer = None
+        self.file = None
+        self.finished = False
+
+    # --- Sink -------------------------------------------------------------------------------------------
+    def start(self, scenario):
+        from tether_viz.physics.conduction import make_grid
+
+        self.scenario = scenario
+        self.epoch_ns = int(round(scenario.epoch.timestamp())) * 1_000_000_000
+        self.depth_mm = (make_grid(scenario.layers).x * 1e3).tolist()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.file = open(self.path, "wb", buffering=0)  # every record reaches the OS as it is written
+        w = self.writer = Writer(self.file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+        w.start(profile="", library=f"tether_viz {C.metadata(scenario)['tether_viz_version']}")
+        meta = C.metadata(scenario)
+        w.add_metadata(C.METADATA_NAME, meta)
+
+        def channel(topic, schema):
+            sid = w.register_schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
+            return w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+
+        self.ch = {
+            C.CAPSULE: channel(C.CAPSULE, C.object_schema("tether_viz.CapsuleState", C.CAPSULE_FIELDS)),
+            C.TETHER: channel(C.TETHER, C.object_schema("tether_viz.TetherLinks", C.TETHER_FIELDS)),
+            C.STATION: channel(C.STATION, C.object_schema("tether_viz.StationState", C.STATION_FIELDS)),
+            C.PROFILE: channel(C.PROFILE, C.object_schema("tether_viz.HeatShieldProfile", C.PROFILE_FIELDS)),
+            C.EVENTS: channel(C.EVENTS, C.object_schema("tether_viz.Event", C.EVENT_FIELDS)),
+            C.SUMMARY: channel(C.SUMMARY, {"title": "tether_viz.Summary", "type": "object",
+                                           "description": "the run's summary, as `tether-viz run --json`"}),
+            C.SAMPLE: channel(C.SAMPLE, {"title": "tether_viz.Sample", "type": "object",
+                                         "description": "every tether_viz.result.Sample field, SI units"}),
+            C.SCENE: channel(C.SCENE, C.foxglove_schema("SceneUpdate")),
+            C.EARTH_SCENE: channel(C.EARTH_SCENE, C.foxglove_schema("SceneUpdate")),
+            C.TF: channel(C.TF, C.foxglove_schema("FrameTransforms")),
+        }
+        r_km = scenario.earth_radius * C.KM
+        earth = {"entities": [{
+            "timestamp": _time(self.epoch_ns), "frame_id": C.FRAME_EARTH, "id": "earth", "lifetime": _time(0),
+            "frame_locked": True, "metadata": [{"key": "radius_km", "value": repr(r_km)}],
+            "arrows": [], "cubes": [], "cylinders": [], "triangles": [], "texts": [], "models": [],
+            "spheres": [{"pose": _IDENTITY, "size": {"x": 2 * r_km, "y": 2 * r_km, "z": 2 * r_km},
+                         "color": {"r": 0.15, "g": 0.35, "b": 0.8, "a": 1.0}}],
+            "lines": _graticule_lines(r_km * 1.001, {"r": 1.0, "g": 0.85, "b": 0.2, "a": 1.0})
+            + _graticule_lines(r_km + C.ATMOSPHERE_SHELL_KM, {"r": 0.5, "g": 0.8, "b": 1.0, "a": 0.25}, 90, 144),
+        }], "deletions": []}
+        self._write(C.EARTH_SCENE, self.epoch_ns, earth)
+
+    def sample(self, s):
+        t_ns = self.epoch_ns + int(round(s.t * 1e9))
+        self._write(C.SAMPLE, t_ns, C.sample_record(s))
+        cap = C.capsule_state(s)
+        self._write(C.CAPSULE, t_ns, cap)
+        tether = C.tether_links(s)
+        self._write(C.TETHER, t_ns, tether)
+        station = C.station_state(s, self.scenario.earth_radius)
+        self._write(C.STATION, t_ns, station)
+        self._write(C.PROFILE, t_ns, {"t_s": s.t, "depth_mm": self.depth_mm,
+                                      "temperature_K": s.temperature.tolist()})
+        stamp = _time(t_ns)
+        theta = s.earth_angle
+        p = cap["position_km"]
+        transforms = [
+            {"timestamp": stamp, "parent_frame_id": C.FRAME_INERTIAL, "child_frame_id": C.FRAME_EARTH,
+             "translation": {"x": 0.0, "y": 0.0, "z": 0.0},
+             "rotation": {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2), "w": math.cos(theta / 2)}},
+            {"timestamp": stamp, "parent_frame_id": C.FRAME_INERTIAL, "child_frame_id": C.FRAME_CAPSULE,
+             "translation": {"x": p[0], "y": p[1], "z": p[2]}, "rotation": _IDENTITY["orientation"]},
+        ]
+        self._write(C.TF, t_ns, {"transforms": transforms})
+        spheres = [{"pose": _pose(p), "size": {"x": 30.0, "y": 30.0, "z": 30.0},
+                    "color": {"r": 1.0, "g": 0.4, "b": 0.0, "a": 1.0}}]
+        if station["position_km"] is not None:
+            spheres.append({"pose": _pose(station["position_km"]), "size": {"x": 30.0, "y": 30.0, "z": 30.0},
+                            "color": {"r": 0.8, "g": 0.8, "b": 0.8, "a": 1.0}})
+        line = {"type": 0, "pose": _IDENTITY, "thickness": 3.0, "scale_invariant": True,
+                "points": [{"x": q[0], "y": q[1], "z": q[2]} for q in tether["nodes_km"]]
+                + ([{"x": station["position_km"][0], "y": station["position_km"][1], "z": 0.0}]
+                   if s.phase == "swing" and station["position_km"] is not None else []),
+                "color": {"r": 0.9, "g": 0.9, "b": 0.9, "a": 1.0}, "colors": [], "indices": []}
+        scene = {"entities": [{
+            "timestamp": stamp, "frame_id": C.FRAME_INERTIAL, "id": "vehicles", "lifetime": _time(0),
+            "frame_locked": False, "metadata": [{"key": "phase", "value": s.phase}],
+            "arrows": [], "cubes": [], "cylinders": [], "triangles": [], "texts": [], "models": [],
+            "spheres": spheres, "lines": [line]}], "deletions": []}
+        self._write(C.SCENE, t_ns, scene)
+
+    def event(self, e):
+        t_ns = self.epoch_ns + int(round(e.t * 1e9))
+        self._write(C.EVENTS, t_ns, {"t_s": e.t, "kind": e.kind, "detail": e.detail,
+                                     "stop_reason": e.detail.split(":")[0] if e.kind == "end" else None})
+
+    def finish(self, result):
+        from tether_viz.cli import json_ready
+
+        t_end = float(result.series["t"][-1]) if len(result.series["t"]) else 0.0
+        summary = json_ready(result.summary)
+        self._write(C.SUMMARY, self.epoch_ns + int(round(t_end * 1e9)), summary)
+        self.writer.add_metadata(C.METADATA_NAME + ".result", {
+            "depth_m_json": json.dumps([float(x) for x in result.depth]),
+            "complete": "true",
+        })
+        self.finished = True
+
+    def close(self):
+        if self.writer is not None:
+            try:
+                self.writer.finish()
+            finally:
+                self.writer = None
+                self.file.close()
+
+    # ----------------------------------------------------------------------------------------------------
+    def _write(self, topic, t_ns, obj):
+        self.writer.add_message(self.ch[topic], log_time=t_ns, publish_time=t_ns, data=_ENC.encode(obj))

@@ -1,0 +1,275 @@
+"""RerunRecorder: a simulate() sink that streams the run into a Rerun .rrd file (rerun-sdk 0.41).
+
+Samples are buffered and sent with the columnar ``send_columns`` every ``flush_every`` samples and at
+the end (about 80x cheaper than per-step ``log``), then flushed to disk, so the file grows as the run
+goes and a killed run loses at most the unflushed batch.
+
+Scene: kilometres in the inertial frame, origin at the Earth's centre (float32 in km is good to
+~0.5 m at Earth's radius, and the viewer's camera and point radii behave). The Earth is a true-scale
+two-tone globe with a graticule under ``/world/earth``, rotated per step by Ω t. Exact SI copies of
+every Sample field are kept as Scalars under ``/data/<field>`` for ``tether_viz.recording.load``.
+
+Temperature profile: a few layer-interface series (surface, each interface, back face) as time series
+read best next to the other plots and are fully columnar; a depth x time heat map (a Tensor, re-logged
+statically at each flush) gives the overview; a decimated BarChart of the current profile can be
+scrubbed with the time cursor.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from tether_viz.record import channels as C
+
+if not rr.__version__.startswith(C.RERUN_SDK_PIN + "."):  # pragma: no cover
+    raise ImportError(f"tether_viz's .rrd layout needs rerun-sdk {C.RERUN_SDK_PIN}.*, found {rr.__version__}")
+
+HEATMAP_COLUMNS = 600   # time columns of the heat map (decimated)
+TRAIL_POINTS = 120      # points in a trail
+TRAIL_SPACING_S = 10.0  # seconds between trail points
+BAR_EVERY_S = 10.0      # seconds between current-profile bar charts
+
+
+def blueprint(series=tuple(C.RRD_SERIES)) -> rrb.Blueprint:
+    """3-D view following the capsule; the plots grouped; the temperature profile."""
+    plots = [rrb.TimeSeriesView(origin=f"{C.E_SERIES}/{k}", name=f"{C.RRD_SERIES[k][0]} [{C.RRD_SERIES[k][1]}]"
+                                if C.RRD_SERIES[k][1] else C.RRD_SERIES[k][0]) for k in series]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(origin=C.E_WORLD, name="Scene (km, inertial)", line_grid=False,
+                                  background=[5, 5, 20],
+                                  eye_controls=rrb.EyeControls3D(position=[0, -1500, 8000], look_target=[0, 0, 6500],
+                                                                 eye_up=[0, 0, 1], tracking_entity=C.E_CAPSULE)),
+                rrb.Horizontal(rrb.TimeSeriesView(origin=C.E_PROFILE_LAYERS, name="heat shield layers [K]"),
+                               rrb.BarChartView(origin=C.E_PROFILE_CURRENT, name="profile now [K vs depth node]"),
+                               rrb.TensorView(origin=C.E_PROFILE_HEATMAP, name="profile: depth x time [K]")),
+                row_shares=[3, 2]),
+            rrb.Grid(*plots),
+            column_shares=[3, 2]),
+        rrb.TimePanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"))
+
+
+def _uv_sphere(radius: float, n_lat: int = 48, n_lon: int = 96):
+    lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)
+    lon = np.linspace(0, 2 * np.pi, n_lon + 1)
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    unit = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1).reshape(-1, 3)
+    idx = np.arange((n_lat + 1) * (n_lon + 1)).reshape(n_lat + 1, n_lon + 1)
+    a, b, c, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, :-1], idx[1:, 1:]
+    tris = np.concatenate([np.stack([a, b, d], -1).reshape(-1, 3), np.stack([a, d, c], -1).reshape(-1, 3)])
+    sector = (np.floor(lo / (np.pi / 6)).astype(int) + np.floor((la + np.pi / 2) / (np.pi / 6)).astype(int)) % 2
+    colors = np.where(sector.reshape(-1, 1) == 0, [[30, 80, 180]], [[40, 130, 90]]).astype(np.uint8)
+    return (unit * radius).astype(np.float32), tris.astype(np.uint32), unit.astype(np.float32), colors
+
+
+def _circles(radius: float, step_deg: int = 30, n: int = 181) -> list:
+    strips = []
+    for lon in range(0, 180, step_deg):  # full great circles through the poles
+        a = np.linspace(0, 2 * np.pi, n)
+        lo = np.radians(lon)
+        strips.append(np.stack([np.cos(a) * np.cos(lo), np.cos(a) * np.sin(lo), np.sin(a)], 1) * radius)
+    for la in range(-60, 90, step_deg):
+        a = np.linspace(0, 2 * np.pi, n)
+        r = np.radians(la)
+        strips.append(np.stack([np.cos(r) * np.cos(a), np.cos(r) * np.sin(a), np.full_like(a, np.sin(r))], 1) * radius)
+    return strips
+
+
+class RerunRecorder:
+    """Write the run to ``path`` (.rrd) as it is simulated. See the README's entity table."""
+
+    def __init__(self, path, flush_every: int = C.RRD_FLUSH_EVERY, recording_id: str | None = None):
+        self.path = Path(path)
+        self.flush_every = max(1, int(flush_every))
+        self.recording_id = recording_id
+        self.rec = None
+        self.buffer = []
+        self.n_sent = 0
+        self.events = []
+
+    # --- Sink -------------------------------------------------------------------------------------------
+    def start(self, scenario):
+        from tether_viz.physics.conduction import make_grid
+
+        self.scenario = scenario
+        self.depth = make_grid(scenario.layers).x
+        # profile series at the surface, each layer interface and the back face
+        bounds = np.cumsum([0.0] + [layer.thickness for layer in scenario.layers])
+        self.layer_cols = sorted({int(np.argmin(np.abs(self.depth - b))) for b in bounds})
+        names = ["surface"] + [f"{scenario.layers[i].material.split('(')[-1].rstrip(')')}/"
+                               f"{scenario.layers[i + 1].material.split('(')[-1].rstrip(')')}"
+                               for i in range(len(scenario.layers) - 1)] + ["back face"]
+        self.layer_names = [f"{n} ({self.depth[c] * 1e3:.1f} mm)" for n, c in zip(names, self.layer_cols)] \
+            if len(names) == len(self.layer_cols) else [f"{self.depth[c] * 1e3:.1f} mm" for c in self.layer_cols]
+        step = scenario.output_step
+        self.trail_every = max(1, int(round(TRAIL_SPACING_S / step)))
+        self.bar_every = max(1, int(round(BAR_EVERY_S / step)))
+        self.trail_cap, self.trail_sta = [], []
+        self.heat_t, self.heat_T = [], []
+        self.k = 0
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        rec = self.rec = rr.RecordingStream(C.RERUN_APP_ID, recording_id=self.recording_id)
+        if hasattr(rec, "set_log_time_enabled"):
+            rec.set_log_time_enabled(False)
+        if hasattr(rec, "set_log_tick_enabled"):
+            rec.set_log_tick_enabled(False)
+        rec.save(str(self.path), default_blueprint=blueprint())
+        meta = C.metadata(scenario)
+        rec.send_recording_name(f"tether_viz {scenario.name}")
+        rec.send_property(C.METADATA_NAME, rr.AnyValues(**meta))
+        rec.log(C.E_META, rr.AnyValues(**meta), static=True)
+        rec.log(C.E_META + "/scenario", rr.TextDocument(scenario.text or json.dumps(C.scenario_doc(scenario), indent=2),
+                                                        media_type="text/plain"), static=True)
+        rec.log(C.E_META + "/depth_m", rr.Scalars(self.depth), static=True)
+        rec.log(C.E_WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        r_km = scenario.earth_radius * C.KM
+        v, tri, nrm, col = _uv_sphere(r_km)
+        rec.log(C.E_GLOBE, rr.Mesh3D(vertex_positions=v, triangle_indices=tri, vertex_normals=nrm, vertex_colors=col),
+                static=True)
+        rec.log(C.E_GRATICULE, rr.LineStrips3D(_circles(r_km * 1.002), colors=[255, 220, 60], radii=rr.Radius.ui_points(1.0)),
+                static=True)
+        rec.log(C.E_ATMOSPHERE, rr.LineStrips3D(_circles(r_km + C.ATMOSPHERE_SHELL_KM, 45), colors=[120, 200, 255, 90],
+                                                radii=rr.Radius.ui_points(0.7)), static=True)
+        rec.log(C.E_CAPSULE, rr.Points3D.from_fields(colors=[255, 110, 0], radii=rr.Radius.ui_points(6.0)), static=True)
+        rec.log(C.E_STATION, rr.Points3D.from_fields(colors=[220, 220, 220], radii=rr.Radius.ui_points(5.0)), static=True)
+        rec.log(C.E_TETHER, rr.LineStrips3D.from_fields(colors=[235, 235, 235], radii=rr.Radius.ui_points(1.5)), static=True)
+        rec.log(C.E_CAPSULE_TRAIL, rr.LineStrips3D.from_fields(colors=[255, 160, 60], radii=rr.Radius.ui_points(1.0)),
+                static=True)
+        rec.log(C.E_STATION_TRAIL, rr.LineStrips3D.from_fields(colors=[160, 160, 160], radii=rr.Radius.ui_points(1.0)),
+                static=True)
+        for k, (label, unit) in C.RRD_SERIES.items():
+            rec.log(f"{C.E_SERIES}/{k}", rr.SeriesLines(names=f"{label} [{unit}]" if unit else label), static=True)
+        rec.log(C.E_PROFILE_LAYERS, rr.SeriesLines(names=self.layer_names), static=True)
+        rec.flush()
+
+    def sample(self, s):
+        self.buffer.append(s)
+        if len(self.buffer) >= self.flush_every:
+            self._send()
+
+    def event(self, e):
+        self.events.append(e)
+        self.rec.set_time("sim_time", duration=e.t)
+        self.rec.log(C.E_EVENTS, rr.TextLog(f"{e.kind}: {e.detail}" if e.detail else e.kind,
+                                            level="INFO" if e.kind != "end" else "WARN"),
+                     rr.AnyValues(t_s=e.t, kind=e.kind, detail=e.detail))
+        self.rec.reset_time()
+
+    def finish(self, result):
+        from tether_viz.cli import json_ready
+
+        self._send()
+        self.rec.log(C.E_SUMMARY, rr.TextDocument(json.dumps(json_ready(result.summary), indent=2),
+                                                  media_type="text/plain"), static=True)
+        self.rec.log(C.E_SUMMARY, rr.AnyValues(complete="true",
+                                               summary_json=json.dumps(json_ready(result.summary))), static=True)
+        self.rec.flush()
+
+    def close(self):
+        if self.rec is None:
+            return
+        try:
+            if self.buffer:
+                self._send()
+        finally:
+            self.rec.flush()
+            self.rec.disconnect()
+            self.rec = None
+
+    # ----------------------------------------------------------------------------------------------------
+    def _send(self):
+        batch, self.buffer = self.buffer, []
+        if not batch:
+            return
+        rec = self.rec
+        n = len(batch)
+        t = np.array([s.t for s in batch])
+        steps = np.arange(self.n_sent, self.n_sent + n)
+        self.n_sent += n
+        idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=t)]
+        km = C.KM
+
+        def cols(entity, values):  # Scalars, one or more per row
+            values = np.asarray(values, float).reshape(n, -1)
+            c = rr.Scalars.columns(scalars=values.ravel())
+            if values.shape[1] != 1:
+                c = c.partition(np.full(n, values.shape[1]))
+            rec.send_columns(entity, indexes=idx, columns=c)
+
+        def pad3(xy):  # (n, 2) or (n, k, 2) -> ... x 3, km, float32
+            xy = np.asarray(xy, float) * km
+            return np.concatenate([xy, np.zeros(xy.shape[:-1] + (1,))], -1).astype(np.float32)
+
+        # exact copies of every Sample field
+        for name in ("q", "q_dot", "nodes_r", "nodes_v", "station_r", "station_v", "tension", "temperature"):
+            cols(f"{C.E_DATA}/{name}", np.stack([np.asarray(getattr(s, name), float).ravel() for s in batch]))
+        for name in ("t", "altitude", "speed", "relative_speed", "flight_path_angle", "drag", "tether_force",
+                     "knudsen", "cd", "heat_flux", "energy", "angular_momentum", "earth_angle", "absorbed_heat",
+                     "radiated_heat"):
+            cols(f"{C.E_DATA}/{name}", [getattr(s, name) for s in batch])
+        phase = np.array([C.PHASES.index(s.phase) for s in batch], float)
+        cols(f"{C.E_DATA}/phase", phase)
+
+        # plots
+        caps = [C.capsule_state(s) for s in batch]
+        for k in C.RRD_SERIES:
+            if k == "phase":
+                cols(f"{C.E_SERIES}/phase", phase)
+            else:
+                cols(f"{C.E_SERIES}/{k}", [np.nan if c[k] is None else c[k] for c in caps])
+
+        # 3-D scene
+        theta = np.array([s.earth_angle for s in batch])
+        rec.send_columns(C.E_EARTH, indexes=idx, columns=rr.Transform3D.columns(
+            rotation_axis_angle=[rr.RotationAxisAngle(axis=[0, 0, 1], radians=a) for a in theta]))
+        nodes = [pad3(s.nodes_r) for s in batch]
+        cap = np.stack([p[0] for p in nodes])
+        sta = pad3(np.stack([s.station_r for s in batch]))
+        strips = []
+        for s, p, st in zip(batch, nodes, sta):
+            strips.append(np.vstack([p, st[None]]) if s.phase == "swing" and np.all(np.isfinite(st)) else p)
+        rec.send_columns(C.E_TETHER, indexes=idx,
+                         columns=rr.LineStrips3D.columns(strips=strips).partition(np.ones(n, int)))
+        rec.send_columns(C.E_CAPSULE, indexes=idx, columns=rr.Points3D.columns(positions=cap))
+        ok = np.all(np.isfinite(sta), axis=1)
+        if ok.any():
+            idx_ok = [rr.TimeColumn("step", sequence=steps[ok]), rr.TimeColumn("sim_time", duration=t[ok])]
+            rec.send_columns(C.E_STATION, indexes=idx_ok, columns=rr.Points3D.columns(positions=sta[ok]))
+        trails_c, trails_s = [], []
+        for i, s in enumerate(batch):
+            if self.k % self.trail_every == 0:
+                self.trail_cap.append(cap[i])
+                if ok[i]:
+                    self.trail_sta.append(sta[i])
+                del self.trail_cap[:-TRAIL_POINTS], self.trail_sta[:-TRAIL_POINTS]
+            trails_c.append(np.array(self.trail_cap + [cap[i]], np.float32))
+            trails_s.append(np.array(self.trail_sta + ([sta[i]] if ok[i] else []), np.float32).reshape(-1, 3))
+            self.k += 1
+        rec.send_columns(C.E_CAPSULE_TRAIL, indexes=idx,
+                         columns=rr.LineStrips3D.columns(strips=trails_c).partition(np.ones(n, int)))
+        rec.send_columns(C.E_STATION_TRAIL, indexes=idx,
+                         columns=rr.LineStrips3D.columns(strips=trails_s).partition(np.ones(n, int)))
+
+        # temperature profile
+        temps = np.stack([s.temperature for s in batch])
+        rec.send_columns(C.E_PROFILE_LAYERS, indexes=idx, columns=rr.Scalars.columns(
+            scalars=temps[:, self.layer_cols].ravel()).partition(np.full(n, len(self.layer_cols))))
+        first = steps[0]
+        for i in range(n):
+            if (first + i) % self.bar_every == 0:
+                rec.set_time("step", sequence=int(steps[i]))
+                rec.set_time("sim_time", duration=float(t[i]))
+                rec.log(C.E_PROFILE_CURRENT, rr.BarChart(temps[i]))
+        rec.reset_time()
+        self.heat_t.extend(t.tolist())
+        self.heat_T.extend(temps)
+        stride = max(1, int(np.ceil(len(self.heat_t) / HEATMAP_COLUMNS)))
+        heat = np.asarray(self.heat_T[::stride], np.float32).T  # (depth, time)
+        rec.log(C.E_PROFILE_HEATMAP, rr.Tensor(heat, dim_names=["depth node", "time"]), static=True)
+        rec.flush()

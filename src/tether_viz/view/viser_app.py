@@ -1,0 +1,428 @@
+"""The live viser viewer: a scene built from precomputed Frames, and the GUI that scrubs it.
+
+``SceneNodes`` creates the 3-D scene on a server and ``show(i)`` moves it to frame i with one
+``server.atomic()`` batch (it is also what the offline exporter records). ``ViewerApp`` adds the GUI:
+time slider, play/pause, speed, jump buttons, camera modes, tether scale, readout, plots with a
+cursor, and the heat-shield temperature profile.
+"""
+
+from __future__ import annotations
+
+import html
+import os
+import socket
+import threading
+import time
+
+import numpy as np
+
+from tether_viz.view.scene import (ATMOSPHERE_SHELL_KM, CAMERA_MODES, EVENT_LABELS, Frames, decimate_index,
+                                   graticule, readout_text)
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+SPEEDS = {"10x": 10.0, "30x": 30.0, "100x": 100.0, "300x": 300.0, "1000x": 1000.0}
+DEFAULT_SPEED = "100x"
+SCALES = {"×1 (true)": 1.0, "×5": 5.0, "×20": 20.0, "×100": 100.0}
+PLOT_POINTS = 300
+FPS = 30.0
+
+
+class ViewerError(RuntimeError):
+    """A problem the command line reports without a traceback (e.g. the port is in use)."""
+
+
+def port_free(host: str, port: int) -> bool:
+    fam = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(fam, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+def start_server(host: str = "127.0.0.1", port: int = 8080):
+    """A ViserServer on exactly host:port (port 0: any free port); ViewerError if it is taken."""
+    import viser
+
+    if port != 0 and not port_free(host, port):
+        raise ViewerError(f"port {port} on {host} is in use; pick another with --port (or --port 0 for any free port)")
+    try:
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    except OSError as err:
+        raise ViewerError(f"cannot listen on {host}:{port}: {err}") from None
+    if port != 0 and server.get_port() != port:   # viser moves on to the next port when one is busy
+        got = server.get_port()
+        server.stop()
+        raise ViewerError(f"port {port} on {host} is in use (viser would have moved to {got}); pick another with "
+                          "--port (or --port 0)")
+    return server
+
+
+def _rgb(c):
+    return tuple(int(x) for x in c)
+
+
+class SceneNodes:
+    """The 3-D scene of a run on a viser server; ``show(i)`` updates it to frame i."""
+
+    def __init__(self, server, frames: Frames, mode: str = "follow", scale: float = 1.0, hud: bool = True):
+        self.server, self.fr, self.mode, self.scale = server, frames, mode, scale
+        self.i = -1
+        sc = server.scene
+        sc.set_up_direction("+z")
+        fr = frames
+        r = fr.earth_radius_km
+        self.world = sc.add_frame("/world", show_axes=False)
+        self.earth = sc.add_frame("/world/earth", show_axes=False)
+        sc.add_icosphere("/world/earth/globe", radius=r, color=(35, 85, 170), subdivisions=int(os.environ.get("TV_SUB", 4)))
+        grid, prime = graticule(r)
+        sc.add_line_segments("/world/earth/graticule", points=grid, colors=(150, 190, 235), line_width=1.0)
+        sc.add_line_segments("/world/earth/prime_meridian", points=prime, colors=(255, 210, 0), line_width=2.5)
+        sc.add_icosphere("/world/earth/atmosphere", radius=r + ATMOSPHERE_SHELL_KM, color=(120, 180, 255),
+                         subdivisions=int(os.environ.get("TV_SUB", 4)), opacity=0.12, side="double", cast_shadow=False, receive_shadow=False)
+        self.tether = sc.add_line_segments("/world/tether", points=fr.tether_segments(0, scale),
+                                           colors=(240, 240, 240), line_width=3.0)
+        self.tether_masses = sc.add_point_cloud("/world/tether_masses",
+                                                points=(fr.nodes_rel[0, 1:] * scale).astype(np.float32),
+                                                colors=(255, 255, 255), point_size=0.4, point_shape="circle",
+                                                precision="float32")
+        self.capsule = sc.add_icosphere("/world/capsule", radius=0.25, color=(255, 90, 0), subdivisions=2)
+        self.station = sc.add_box("/world/station", color=(200, 200, 60), dimensions=(0.6, 0.6, 0.6))
+        # Trails: chunks with their own anchors under /world/inertial (at -origin); finished chunks are
+        # static and toggled visible, the unfinished head is resent each frame.
+        self.inertial = sc.add_frame("/world/inertial", show_axes=False)
+        self.chunks = {}
+        for which, chunks, color in (("capsule", fr.capsule_trail, (255, 150, 60)),
+                                     ("station", fr.station_trail, (220, 220, 90))):
+            hs = []
+            for k, c in enumerate(chunks):
+                hs.append(sc.add_line_segments(f"/world/inertial/{which}_trail/c{k}", points=c.points, colors=color,
+                                               line_width=2.0, position=tuple(c.anchor_km), visible=False))
+            head = sc.add_line_segments(f"/world/inertial/{which}_trail/head", points=np.zeros((1, 2, 3), np.float32),
+                                        colors=color, line_width=2.0, visible=False)
+            self.chunks[which] = (chunks, hs, [False] * len(hs), head)
+        self.event_labels = []
+        for kind, label, t_ev, i_ev, _ in fr.events:
+            if kind == "swing_start":
+                continue
+            p = fr.capsule_km[i_ev]
+            self.event_labels.append(sc.add_label(f"/world/inertial/events/{kind}", text=f"{label} (t = {t_ev:.0f} s)",
+                                                  position=tuple(p), font_screen_scale=0.8, anchor="bottom-left"))
+        self.hud = sc.add_label("/world/capsule_label", text=fr.readout[0], position=(0, 0, 0),
+                                font_screen_scale=0.85, anchor="top-left") if hud else None
+
+    def set_mode(self, mode: str):
+        if mode not in CAMERA_MODES:
+            raise ValueError(mode)
+        self.mode = mode
+        if self.i >= 0:
+            self.show(self.i, force=True)
+
+    def set_scale(self, scale: float):
+        self.scale = float(scale)
+        if self.i >= 0:
+            self.show(self.i, force=True)
+
+    def show(self, i: int, force: bool = False):
+        fr = self.fr
+        i = int(np.clip(i, 0, fr.n - 1))
+        if i == self.i and not force:
+            return
+        wxyz, pos = fr.world_transform(i, self.mode)
+        tether = fr.tether_segments(i, self.scale)
+        masses = (fr.nodes_rel[i, 1:] * self.scale).astype(np.float32)
+        st = fr.station_local(i, self.scale)
+        with self.server.atomic():
+            self.world.wxyz = wxyz
+            self.world.position = pos
+            self.earth.position = fr.earth_local(i)
+            self.earth.wxyz = fr.earth_wxyz[i]
+            self.inertial.position = -fr.origin_km[i]
+            self.tether.points = tether
+            self.tether_masses.points = masses
+            if st is None:
+                self.station.visible = False
+            else:
+                self.station.position = st
+                self.station.visible = True
+            for which, (chunks, hs, vis, head) in self.chunks.items():
+                for k, c in enumerate(chunks):
+                    v = c.stop <= i
+                    if v != vis[k]:
+                        hs[k].visible = v
+                        vis[k] = v
+                anchor, segs = fr.trail_head(which, i, chunks)
+                if len(segs):
+                    head.position = anchor
+                    head.points = segs
+                    head.visible = True
+                else:
+                    head.visible = False
+            if self.hud is not None:
+                self.hud.text = readout_text(fr.state(i), self.scale)
+        self.i = i
+
+
+def _cursor_data(x, ys, xc):
+    """Insert a vertical cursor at x = xc: returns (x', ys'..., cursor) for uPlot."""
+    k = int(np.searchsorted(x, xc))
+    vals = [np.interp(xc, x, y) for y in ys]
+    xx = np.concatenate([x[:k], [xc, xc], x[k:]])
+    out = [xx]
+    lo = min(np.nanmin(y) for y in ys)
+    hi = max(np.nanmax(y) for y in ys)
+    for y, v in zip(ys, vals):
+        out.append(np.concatenate([y[:k], [v, v], y[k:]]))
+    cur = np.full(len(xx), np.nan)
+    cur[k], cur[k + 1] = lo, hi
+    out.append(cur)
+    return tuple(a.astype(np.float64) for a in out)
+
+
+class ViewerApp:
+    """The live viewer: scene + GUI on one server. ``set_frame(i)`` is what the slider does."""
+
+    def __init__(self, server, frames: Frames, mode: str = "follow", scale: float = 1.0):
+        import viser
+        from viser import uplot
+
+        self.server, self.fr = server, frames
+        self.latencies: list[float] = []
+        self.playing = False
+        self._lock = threading.RLock()
+        fr = frames
+        server.gui.configure_theme(control_width="large", dark_mode=True)
+        server.initial_camera.far = 20 * fr.earth_radius_km
+        self.nodes = SceneNodes(server, fr, mode, scale)
+        gui = server.gui
+        gui.add_markdown(f"**tether_viz — {html.escape(fr.name)}**  \n{fr.n} frames, t = 0 … {fr.t[-1]:.1f} s")
+        self.readout = gui.add_markdown(self._readout_md(0))
+        t_end = float(fr.t[-1])
+        self.slider = gui.add_slider("Time [s]", min=0.0, max=round(t_end, 1) if t_end > 0 else 1.0,
+                                     step=0.1, initial_value=0.0)
+        self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
+        self.speed = gui.add_dropdown("Speed", options=list(SPEEDS), initial_value=DEFAULT_SPEED)
+        with gui.add_folder("Jump to"):
+            self.jump = {}
+            for kind, label, t_ev, i_ev, _ in fr.events:
+                if kind in self.jump:
+                    continue
+                b = gui.add_button(label, hint=f"t = {t_ev:.1f} s")
+                b.on_click(lambda _e, i=i_ev: self.jump_to(i))
+                self.jump[kind] = b
+        with gui.add_folder("View"):
+            self.camera_mode = gui.add_dropdown("Camera", options=list(CAMERA_MODES.values()),
+                                                initial_value=CAMERA_MODES[mode])
+            self.scale_dd = gui.add_dropdown("Tether drawn", options=list(SCALES),
+                                             initial_value=next((k for k, v in SCALES.items() if v == scale),
+                                                                list(SCALES)[0]))
+            gui.add_markdown("Tether scale exaggerates only the drawing of the tether and station offsets from the "
+                             "capsule; trails and readouts are true.")
+        # Plots (decimated) with a cursor at the current time.
+        self.pi = decimate_index(fr.n, PLOT_POINTS)
+        x = fr.t[self.pi]
+        self.plot_x = x
+        self.plot_defs = [
+            ("Altitude [km]", [fr.altitude[self.pi] / 1e3], ["altitude km"], ["#1f77b4"]),
+            ("Speed [km/s]", [fr.speed[self.pi] / 1e3, fr.relative_speed[self.pi] / 1e3],
+             ["inertial", "air-relative"], ["#2ca02c", "#9467bd"]),
+            ("Heat flux [kW/m²]", [fr.heat_flux[self.pi] / 1e3], ["q kW/m²"], ["#d62728"]),
+            ("Surface temperature [K]", [fr.surface_temperature[self.pi]], ["T K"], ["#ff7f0e"]),
+        ]
+        self.plots = []
+        with gui.add_folder("Plots", expand_by_default=os.environ.get("TV_PLOTS","1")=="1"):
+            for title, ys, labels, colors in self.plot_defs:
+                series = [uplot.Series(label="t [s]")]
+                series += [uplot.Series(label=lb, stroke=c, width=1.5) for lb, c in zip(labels, colors)]
+                series.append(uplot.Series(label="now", stroke="#000000", width=1, spanGaps=False))
+                self.plots.append(gui.add_uplot(
+                    data=_cursor_data(x, ys, fr.t[0]), series=tuple(series), title=title, aspect=2.2,
+                    scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
+                    legend=uplot.Legend(show=False)))
+        with gui.add_folder("Heat shield profile", expand_by_default=os.environ.get("TV_PLOTS","1")=="1"):
+            depth_mm = fr.depth * 1e3
+            self.depth_mm = depth_mm
+            tmin, tmax = float(np.nanmin(fr.temperature)), float(np.nanmax(fr.temperature))
+            self.t_range = (tmin - 1.0, tmax + 1.0)
+            names = "; ".join(f"{b * 1e3:.1f}–{b2 * 1e3:.1f} mm {n}" for b, b2, n in
+                              zip(fr.layer_bounds[:-1], fr.layer_bounds[1:], fr.layer_names))
+            gui.add_markdown(f"Temperature through the layers at the current time (surface at 0 mm). Layers: {names}")
+            self.profile = gui.add_uplot(
+                data=self._profile_data(0), title="T [K] vs depth [mm]", aspect=1.6,
+                series=(uplot.Series(label="depth mm"), uplot.Series(label="T K", stroke="#d62728", width=2),
+                        uplot.Series(label="interfaces", stroke="#888888", width=1, spanGaps=False)),
+                scales={"x": uplot.Scale(time=False, auto=True),
+                        "y": uplot.Scale(auto=False, range=self.t_range)},
+                legend=uplot.Legend(show=False))
+        self.slider.on_update(lambda _e: self._on_slider())
+        self.play.on_click(lambda _e: self.toggle_play())
+        self.camera_mode.on_update(lambda _e: self._on_camera())
+        self.scale_dd.on_update(lambda _e: self._on_scale())
+        server.on_client_connect(self._on_connect)
+        self._apply_camera_to(None)
+        self.set_frame(0)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True, name="tether-viz-play")
+        self._thread.start()
+
+    # ---- helpers --------------------------------------------------------------------------------------
+    def _readout_md(self, i: int) -> str:
+        st = self.fr.state(i)
+        rows = [("time", f"{st['t']:.1f} s"), ("phase", st["phase"]), ("altitude", f"{st['altitude_km']:.2f} km"),
+                ("speed", f"{st['speed_km_s']:.3f} km/s"), ("air-relative speed", f"{st['relative_speed_km_s']:.3f} km/s"),
+                ("heat flux", f"{st['heat_flux_kW_m2']:.2f} kW/m²"),
+                ("surface temperature", f"{st['surface_temperature_K']:.1f} K")]
+        scale = getattr(getattr(self, "nodes", None), "scale", 1.0)
+        if scale != 1.0:
+            rows.append(("tether drawing", f"exaggerated ×{scale:g}"))
+        return "| state | |\n|---|---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows)
+
+    def _profile_data(self, i: int):
+        T = self.fr.temperature[i]
+        x = self.depth_mm
+        b = self.fr.layer_bounds * 1e3
+        # interface markers: vertical strokes at each layer boundary, in a separate series (gaps between)
+        xs = np.concatenate([x, np.repeat(b, 2)])
+        order = np.argsort(xs, kind="stable")
+        xs = xs[order]
+        ts = np.concatenate([T, np.full(2 * len(b), np.nan)])[order]
+        # fill T at inserted points by interpolation so the curve stays continuous
+        nan = np.isnan(ts)
+        ts[nan] = np.interp(xs[nan], x, T)
+        marks = np.full(len(xs), np.nan)
+        lo, hi = self.t_range
+        ins = np.nonzero(order >= len(x))[0]
+        for a, c in zip(ins[0::2], ins[1::2]):
+            marks[a], marks[c] = lo, hi
+        return xs, ts, marks
+
+    def _on_connect(self, client):
+        self._apply_camera_to(client)
+
+    def _apply_camera_to(self, client):
+        cam = self.fr.camera(self.nodes.mode, self.nodes.scale)
+        targets = [self.server.initial_camera] if client is None else [client.camera]
+        for c in targets:
+            c.far = cam.far
+            c.near = cam.near
+            c.position = cam.position
+            c.look_at = cam.look_at
+            if client is None:
+                c.up = cam.up
+            else:
+                c.up_direction = cam.up
+        if client is not None:
+            try:
+                client.camera.max_orbit_distance = 100 * self.fr.earth_radius_km
+            except Exception:
+                pass
+
+    # ---- actions ---------------------------------------------------------------------------------------
+    def set_frame(self, i: int):
+        """Update scene, readout and plots to frame i; records the latency."""
+        t0 = time.perf_counter()
+        with self._lock:
+            fr = self.fr
+            i = int(np.clip(i, 0, fr.n - 1))
+            with self.server.atomic():
+                self.nodes.show(i, force=True)
+                self.readout.content = self._readout_md(i)
+                tc = float(fr.t[i])
+                for plot, (_, ys, _, _) in zip(self.plots, self.plot_defs):
+                    plot.data = _cursor_data(self.plot_x, ys, tc)
+                self.profile.data = self._profile_data(i)
+            self.frame = i
+        self.latencies.append(time.perf_counter() - t0)
+
+    def _on_slider(self):
+        i = self.fr.index_at(float(self.slider.value), tol=0.05 + 1e-9)
+        if i != getattr(self, "frame", -1):
+            self.set_frame(i)
+
+    def _set_slider_to(self, i: int):
+        v = round(float(self.fr.t[i]), 1)
+        v = min(v, self.slider.max)
+        if abs(self.slider.value - v) < 1e-9:
+            self.set_frame(i)
+        else:
+            self.slider.value = v     # calls _on_slider
+        if getattr(self, "frame", -1) != i:
+            self.set_frame(i)
+
+    def jump_to(self, i: int):
+        self.pause()
+        self._set_slider_to(i)
+
+    def toggle_play(self):
+        if self.playing:
+            self.pause()
+        else:
+            self.start_play()
+
+    def start_play(self):
+        import viser
+
+        if self.frame >= self.fr.n - 1:
+            self._set_slider_to(0)
+        self._play_t = float(self.fr.t[self.frame])
+        self._play_wall = time.perf_counter()
+        self.playing = True
+        self.play.label = "Pause"
+        self.play.icon = viser.Icon.PLAYER_PAUSE
+
+    def pause(self):
+        import viser
+
+        if self.playing:
+            self.playing = False
+            self.play.label = "Play"
+            self.play.icon = viser.Icon.PLAYER_PLAY
+
+    def _on_camera(self):
+        mode = next(k for k, v in CAMERA_MODES.items() if v == self.camera_mode.value)
+        with self._lock:
+            self.nodes.set_mode(mode)
+            for client in self.server.get_clients().values():
+                self._apply_camera_to(client)
+            self._apply_camera_to(None)
+
+    def _on_scale(self):
+        with self._lock:
+            self.nodes.set_scale(SCALES[self.scale_dd.value])
+            for client in self.server.get_clients().values():
+                self._apply_camera_to(client)
+            self.set_frame(self.frame)
+
+    def _loop(self):
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            if self.playing:
+                speed = SPEEDS.get(self.speed.value, 100.0)
+                t_sim = self._play_t + (t0 - self._play_wall) * speed
+                if t_sim >= self.fr.t[-1]:
+                    self._set_slider_to(self.fr.n - 1)
+                    self.pause()
+                else:
+                    i = self.fr.index_at(t_sim)
+                    if i != self.frame:
+                        self._set_slider_to(i)
+            self._stop.wait(max(0.0, 1.0 / FPS - (time.perf_counter() - t0)))
+
+    def stop(self):
+        self._stop.set()
+        self.server.stop()
+
+
+def serve(frames: Frames, host: str = "127.0.0.1", port: int = 8080, mode: str = "follow", scale: float = 1.0,
+          allow_remote: bool = False) -> ViewerApp:
+    if host not in LOOPBACK and not allow_remote:
+        raise ViewerError(f"refusing to listen on {host}: only loopback by default; pass --allow-remote to expose "
+                          "the viewer on the network")
+    server = start_server(host, port)
+    try:
+        return ViewerApp(server, frames, mode=mode, scale=scale)
+    except Exception:
+        server.stop()
+        raise
