@@ -422,9 +422,88 @@ def check_outcome(document):
     return "accepted"
 
 
+SPECIAL_NUMBERS = [math.nan, math.inf, -math.inf, 0.0, -0.0, 1e308, -1e308, 5e-324, 10**300, -(10**300), 2**64,
+                   -1, 0, 1, 2.5, 4096, 4097, 1e-15]
+SPECIAL_STRINGS = ["", "bridging", "us1976", "none", "nan", "20", "2030-01-01T00:00:00Z", "1900-01-01", "x" * 50,
+                   "Z", "\x00", "ñ"]
+ALL_POOL_KEYS = [k.rpartition(".")[2] for k in all_keys()] + list(LAYER_KEYS)
+
+
+def random_value(rng, depth=0):
+    """A value of a random type: numbers of every scale and sign, NaN/inf, strings, booleans, lists, tables."""
+    kind = rng.randrange(12 if depth < 2 else 8)
+    if kind == 0:
+        return rng.choice(SPECIAL_NUMBERS)
+    if kind == 1:
+        return rng.uniform(-1e3, 1e3)
+    if kind == 2:
+        return 10.0 ** rng.uniform(-320, 308) * rng.choice([1, -1])
+    if kind == 3:
+        return rng.randint(-10, 5000)
+    if kind == 4:
+        return rng.randint(-(10**300), 10**300)
+    if kind == 5:
+        return rng.random() < 0.5
+    if kind == 6:
+        return rng.choice(SPECIAL_STRINGS)
+    if kind == 7:
+        return "".join(rng.choice("abc019.-Z :") for _ in range(rng.randrange(8)))
+    if kind in (8, 9):
+        return [random_value(rng, depth + 1) for _ in range(rng.randrange(4))]
+    return random_table(rng, ALL_POOL_KEYS, depth + 1)
+
+
+def random_key(rng, keys):
+    r = rng.random()
+    if r < 0.8:
+        return rng.choice(keys)
+    if r < 0.9:
+        return rng.choice(ALL_POOL_KEYS + TABLES)
+    return "".join(rng.choice("abz_.[]0 ") for _ in range(rng.randrange(6)))
+
+
+def random_table(rng, keys, depth):
+    return {random_key(rng, keys): random_value(rng, depth) for _ in range(rng.randrange(len(keys) + 2))}
+
+
+def random_layer(rng):
+    r = rng.random()
+    if r < 0.6:
+        layer = {k: rng.choice([random_value(rng, 2), 1.0, 1e-6]) for k in LAYER_KEYS if rng.random() < 0.9}
+        if rng.random() < 0.2:
+            layer[random_key(rng, ALL_POOL_KEYS)] = random_value(rng, 2)
+        return layer
+    return random_value(rng, 1)
+
+
+def random_document(rng):
+    """A random, mostly malformed scenario document with keys drawn from the real schema and junk."""
+    d = {}
+    for table in rng.sample(TABLES, rng.randrange(len(TABLES) + 1)):
+        if rng.random() < 0.1:
+            d[table] = random_value(rng, 1)
+            continue
+        d[table] = random_table(rng, list(SCHEMA[table]), 1)
+        if table == "tether" and rng.random() < 0.5:
+            d[table].update({"length_km": rng.choice([20.0, random_value(rng, 2)]),
+                             "diameter_mm": rng.choice([1.0, random_value(rng, 2)])})
+        if table == "heat_shield" and rng.random() < 0.5:
+            d[table]["layers"] = [random_layer(rng) for _ in range(rng.randrange(4))]
+    for _ in range(rng.randrange(3)):
+        d[random_key(rng, TOP_KEYS)] = random_value(rng, 1)
+    return d
+
+
 @settings(max_examples=3000, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+@given(st.randoms(use_true_random=False))
+def test_fuzz_random_documents(rng):
+    event(check_outcome(random_document(rng)))
+
+
+@settings(max_examples=300, deadline=None, database=None, suppress_health_check=list(HealthCheck))
 @given(random_documents)
-def test_fuzz_random_documents(document):
+def test_fuzz_structured_documents(document):
+    """The same property on hypothesis-built documents (fewer examples, but shrinkable counterexamples)."""
     event(check_outcome(document))
 
 

@@ -16,7 +16,8 @@ class Sample:
     (during the swing, points along the rigid tether); station_r, station_v: (2,) the station (after
     release, on its Kepler orbit; NaN when the release state was given directly); altitude (m), speed
     (inertial, m/s), relative_speed (to the atmosphere, m/s), flight_path_angle (inertial, rad); drag
-    on the capsule (N), tether_force on the capsule (N), tension (N,) in each link (N); knudsen and cd
+    on the capsule (N), tether_force on the capsule (N) and tether_drag, its component along the
+    capsule's drag (N, paper eq. B3); density at the capsule (kg/m³); tension (N,) in each link (N); knudsen and cd
     of the capsule; heat_flux (Sutton–Graves, W/m²); energy (J) and angular_momentum (kg m²/s) of the
     phase's system (capsule + station in the swing, capsule + tether after release); earth_angle: Ω t
     (rad), the Earth's rotation since t = 0; temperature: (n_depth,) heat-shield profile at the depths
@@ -38,6 +39,8 @@ class Sample:
     flight_path_angle: float
     drag: float
     tether_force: float
+    tether_drag: float
+    density: float
     tension: np.ndarray
     knudsen: float
     cd: float

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.integrate import DOP853, LSODA, RK45
 from scipy.optimize import brentq, minimize_scalar
 
+from tether_viz import analysis
 from tether_viz.physics import chain as ch
 from tether_viz.physics import conduction, swing
 from tether_viz.physics.atmosphere import atmosphere_model
@@ -195,6 +196,7 @@ def make_sample(scenario: Scenario, phase: _Phase, t: float, y: np.ndarray, stat
         tension = f.tension
     radius, radius_dot = y[0], y[n_q]
     speed = float(np.hypot(*f.v[0]))
+    drag = float(np.hypot(*f.capsule_drag))
     return Sample(
         t=float(t),
         phase=phase.name,
@@ -208,8 +210,10 @@ def make_sample(scenario: Scenario, phase: _Phase, t: float, y: np.ndarray, stat
         speed=speed,
         relative_speed=f.relative_speed,
         flight_path_angle=float(np.arcsin(np.clip(radius_dot / speed, -1.0, 1.0))),
-        drag=float(np.hypot(*f.capsule_drag)),
+        drag=drag,
         tether_force=float(np.hypot(*f.tether_force)),
+        tether_drag=float(f.tether_force @ f.capsule_drag / drag) if drag > 0 else 0.0,
+        density=f.density,
         tension=tension,
         knudsen=f.knudsen,
         cd=f.cd,
@@ -403,6 +407,13 @@ def _summary(run: _Run, stop: str, reason: str, release: dict, peak) -> MappingP
     rel = release.get("sample")
     reentry = [s for s in samples if s.phase == "reentry"]
     apsis = release.get("station_apsides")
+    series = {k: np.array([getattr(s, k) for s in reentry]) for k in
+              ("altitude", "density", "relative_speed", "drag", "tether_drag", "t")}
+    beta = analysis.beta_equiv(scenario.capsule_mass, series["altitude"], series["density"],
+                               series["relative_speed"], series["drag"], series["tether_drag"],
+                               low=max(scenario.end_altitude, 25e3)) if reentry else None
+    safety = analysis.tether_safety(np.array([s.tension for s in reentry]), series["t"], scenario.tether_diameter,
+                                    scenario.tensile_strength) if reentry and scenario.links else (None,) * 4
     out = {
         "scenario": scenario.name,
         "links": scenario.links,
@@ -426,6 +437,11 @@ def _summary(run: _Run, stop: str, reason: str, release: dict, peak) -> MappingP
         "peak_surface_temperature_K": max(s.surface_temperature for s in samples) if samples else None,
         "peak_back_face_temperature_K": max(s.back_face_temperature for s in samples) if samples else None,
         "absorbed_heat_J_m2": samples[-1].absorbed_heat if samples else None,
+        "beta_equiv_kg_m2": beta,
+        "min_tether_safety_factor": safety[0],
+        "min_tether_safety_time_s": safety[1],
+        "min_tether_safety_link": safety[2],
+        "peak_tether_stress_Pa": safety[3],
         "stop_reason": reason,
         "stop_message": STOP_MESSAGES.get(reason, reason) + (stop[len(reason):] if len(stop) > len(reason) else ""),
         "max_energy_change_rel": _max_change([s.energy for s in reentry]),

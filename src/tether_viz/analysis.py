@@ -1,0 +1,57 @@
+"""Quantities derived from a run's series: equivalent ballistic coefficient (paper App. B), tether safety."""
+
+import math
+
+import numpy as np
+
+HYPERSONIC_TOP_M = 120e3
+"""Upper end of the hypersonic range ℋ for β_equiv (m): the conventional entry interface. The paper's
+Appendix B names only the lower end (≈ 25 km); docs/modelling.md shows how β_equiv moves with this choice."""
+
+
+def equivalent_drag_area(density, relative_speed, capsule_drag, tether_drag):
+    """C_D S of eq. (B5) at each sample: 2 (F_D,t + F_D,c) / (ρ_c v_wc²) (m²); NaN where ρ v² = 0.
+
+    capsule_drag: |F_D,c| (N); tether_drag: F_t · F̂_D,c, the tether's pull along the drag (N, eq. B3).
+    """
+    dynamic = np.asarray(density) * np.asarray(relative_speed) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(dynamic > 0, 2.0 * (np.asarray(tether_drag) + np.asarray(capsule_drag)) / dynamic, np.nan)
+
+
+def beta_equiv(capsule_mass, altitude, density, relative_speed, capsule_drag, tether_drag,
+               low=25e3, high=HYPERSONIC_TOP_M):
+    """Equivalent ballistic coefficient m_c / (C_D S)|equiv (kg/m²), eqs. (B6)–(B7).
+
+    (C_D S)|equiv is the mean of eq. (B5) over capsule altitude in [low, high] (m), integrated in R by
+    the trapezoid rule over the samples (the capsule descends monotonically there). Returns None if
+    the run did not cover that range.
+    """
+    h = np.asarray(altitude)
+    m = (h >= low) & (h <= high)
+    if m.sum() < 2 or h[m].max() - h[m].min() < 0.5 * (high - low):
+        return None
+    area = equivalent_drag_area(density, relative_speed, capsule_drag, tether_drag)[m]
+    hh = h[m]
+    ok = np.isfinite(area)
+    mean_area = abs(np.trapezoid(area[ok], hh[ok])) / (hh[ok].max() - hh[ok].min())
+    return float(capsule_mass / mean_area)
+
+
+def tether_safety(tension, t, diameter, strength):
+    """Minimum tensile safety factor over the run and where it occurs.
+
+    tension: (n_t, N) link tensions (N); a rigid link in compression (T < 0) is slack for a real tether
+    and does not count. Returns (factor, time s, link index 1..N, peak stress Pa); factor is inf for an
+    unloaded tether and None without links.
+    """
+    tension = np.asarray(tension)
+    if tension.ndim != 2 or tension.shape[1] == 0 or tension.shape[0] == 0:
+        return None, None, None, None
+    area = math.pi * diameter**2 / 4.0
+    k = int(np.argmax(tension))
+    i, j = np.unravel_index(k, tension.shape)
+    peak = float(tension[i, j]) / area
+    if peak <= 0:
+        return math.inf, None, None, 0.0
+    return strength / peak, float(t[i]), int(j) + 1, peak
