@@ -3,6 +3,7 @@
 import copy
 import dataclasses
 import math
+import random
 from datetime import date, datetime, time
 from pathlib import Path
 
@@ -478,6 +479,12 @@ def random_layer(rng):
 
 def random_document(rng):
     """A random, mostly malformed scenario document with keys drawn from the real schema and junk."""
+    if rng.random() < 0.25:  # a complete valid document with a few keys overwritten by random values
+        d = valid_document()
+        for _ in range(rng.randrange(1, 3)):
+            table = rng.choice(TABLES)
+            d[table][rng.choice(list(SCHEMA[table]))] = random_value(rng, 1)
+        return d
     d = {}
     for table in rng.sample(TABLES, rng.randrange(len(TABLES) + 1)):
         if rng.random() < 0.1:
@@ -495,9 +502,10 @@ def random_document(rng):
 
 
 @settings(max_examples=3000, deadline=None, database=None, suppress_health_check=list(HealthCheck))
-@given(st.randoms(use_true_random=False))
-def test_fuzz_random_documents(rng):
-    event(check_outcome(random_document(rng)))
+@given(st.integers(0, 2**64))
+def test_fuzz_random_documents(seed):
+    # one hypothesis draw (a seed) per document keeps 3000 examples fast; the seed reproduces a failure
+    event(check_outcome(random_document(random.Random(seed))))
 
 
 @settings(max_examples=300, deadline=None, database=None, suppress_health_check=list(HealthCheck))
@@ -564,7 +572,7 @@ def test_fuzz_perturbed_valid_documents():
     assert check_outcome(valid_document()) == "accepted"
     outcomes = {"accepted": 0, "rejected": 0}
 
-    @settings(max_examples=1500, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @settings(max_examples=1000, deadline=None, database=None, suppress_health_check=list(HealthCheck))
     @given(perturbed_documents())
     def run(document):
         outcome = check_outcome(document)

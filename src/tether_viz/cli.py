@@ -184,6 +184,24 @@ def cmd_run(args) -> int:
     return 0 if not result.stop_reason.startswith("integrator failure") else 3
 
 
+def cmd_study(args) -> int:
+    from tether_viz.study import load_study, run_study
+
+    study = load_study(args.study)
+    out = Path(args.out or Path("recordings") / "studies" / study.name)
+    print(f"tether-viz: {len(study.cases)} cases and their untethered twins on {args.workers or 'all'} cores "
+          f"-> {out}", file=sys.stderr)
+    rows = run_study(study, out, workers=args.workers, progress=not args.quiet)
+    cols = [k for k in rows[0] if not k.startswith("_") and k in (*study.sweep, "status", "heat_flux_decrease_pct",
+            "surface_temperature_decrease_pct", "beta_equiv_kg_m2", "equivalent_mass_decrease_pct",
+            "equivalent_diameter_increase_pct", "min_tether_safety_factor")]
+    print("  ".join(c.replace("tether.", "") for c in cols))
+    for row in rows:
+        print("  ".join(_format_value(row[c]) for c in cols))
+    print(f"tether-viz: wrote {out / 'table.csv'} and figures", file=sys.stderr)
+    return 0 if all(r["status"] == "ok" for r in rows) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tether-viz",
@@ -224,6 +242,17 @@ def build_parser() -> argparse.ArgumentParser:
                        help="check a recording whose run never finished (no summary)")
     check.add_argument("-q", "--quiet", action="store_true", help="print only the verdict when all hold")
     check.set_defaults(func=cmd_check)
+
+    study = sub.add_parser("study", help="sweep scenario keys; each case and its untethered twin; CSV + figures",
+                           description="Run a parameter study: every combination of the swept values, each with its "
+                                       "untethered twin (same swing, links = 0), in parallel. Writes table.csv and "
+                                       "PNG figures like the paper's Figs. 5-10 into --out. Exit 1 if a case failed "
+                                       "(it is in the table with its reason).")
+    study.add_argument("study", metavar="STUDY", help="study TOML file (e.g. scenarios/studies/paper.toml)")
+    study.add_argument("--out", metavar="DIR", help="output folder (default: recordings/studies/NAME)")
+    study.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    study.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    study.set_defaults(func=cmd_study)
     return parser
 
 

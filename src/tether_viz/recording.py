@@ -116,9 +116,9 @@ _ARRAY_FIELDS = {"q", "q_dot", "nodes_r", "nodes_v", "station_r", "station_v", "
 def _sample_from_record(d: dict) -> Sample:
     kw = {}
     for f in fields(Sample):
-        v = d[f.name]
-        if f.name in _ARRAY_FIELDS:
-            kw[f.name] = np.array(v, dtype=float)  # "nan", "inf" strings -> floats
+        v = d.get(f.name)  # None: a field this recording predates
+        if isinstance(v, list) or v is None and f.name in _ARRAY_FIELDS:
+            kw[f.name] = np.array(v if v is not None else [], dtype=float)  # "nan", "inf" strings -> floats
         elif f.name == "phase":
             kw[f.name] = v
         else:
@@ -296,7 +296,7 @@ def _load_rrd(path: Path, salvage_: bool) -> Recording:
     static, temporal = {}, {}
     for chunk in store.stream():
         ent = str(chunk.entity_path)
-        if not (ent.startswith(C.E_DATA + "/") or ent in (C.E_META, C.E_SUMMARY, C.E_META + "/depth_m")):
+        if not (ent.startswith(C.E_DATA) or ent in (C.E_META, C.E_SUMMARY, C.E_META + "/depth_m")):
             continue
         rb = chunk.to_record_batch()
         names = rb.schema.names
@@ -321,18 +321,24 @@ def _load_rrd(path: Path, salvage_: bool) -> Recording:
             vals.extend(col)
         order = np.argsort(np.asarray(keys, dtype=float), kind="stable")
         data[ent] = [vals[i] for i in order]
-    n = len(data.get(f"{C.E_DATA}/t", []))
+    # a salvaged prefix may hold more rows of some entities than of others: keep the rows all of them have
+    n = min((len(v) for k, v in data.items() if k.startswith(C.E_DATA + "/")), default=0)
     samples = []
-    shapes = {"nodes_r": (-1, 2), "nodes_v": (-1, 2)}
+    sj = static.get(C.E_DATA, {}).get("shapes_json")
+    shapes = json.loads(sj[0] if isinstance(sj, list) else sj) if sj else {}
     for i in range(n):
         kw = {}
         for f in fields(Sample):
             if f.name == "phase":
                 kw["phase"] = C.PHASES[int(data[f"{C.E_DATA}/phase"][i][0])]
                 continue
-            v = data[f"{C.E_DATA}/{f.name}"][i]
-            v = np.array([math.nan if x is None else x for x in v], float)
-            kw[f.name] = v.reshape(shapes[f.name]) if f.name in shapes else (v if f.name in _ARRAY_FIELDS else float(v[0]))
+            col = data.get(f"{C.E_DATA}/{f.name}")
+            if col is None:  # a field this recording predates
+                kw[f.name] = np.array([]) if f.name in _ARRAY_FIELDS else math.nan
+                continue
+            v = np.array([math.nan if x is None else x for x in col[i]], float)
+            shape = shapes.get(f.name, [-1] if f.name in _ARRAY_FIELDS else [])
+            kw[f.name] = float(v[0]) if not shape else v.reshape([-1] + list(shape[1:]) if len(shape) > 1 else [-1])
         samples.append(Sample(**kw))
     events = _rrd_events(store)
     summ = static.get(C.E_SUMMARY, {})

@@ -160,10 +160,17 @@ class Scenario:
         """True when the release state comes from the swing (not given directly)."""
         return self.swing_start is not None
 
+    def __reduce__(self):
+        # pickled (e.g. for worker processes) as its document, validated again when unpickled
+        return from_dict, (self.document(), self.source, self.text)
+
+    def document(self) -> dict:
+        """The scenario's TOML document as given (a fresh, mutable copy; defaults not filled in)."""
+        return {k: (dict(v) if isinstance(v, MappingProxyType) else v) for k, v in self.values.items()}
+
     def with_values(self, changes: dict[str, Any]) -> "Scenario":
         """Return a new scenario with dotted keys (``"tether.length_km"``) changed, validated again."""
-        doc = {table: dict(keys) for table, keys in self.values.items() if isinstance(keys, dict)}
-        doc.update({k: v for k, v in self.values.items() if not isinstance(v, dict)})
+        doc = self.document()
         for dotted, value in changes.items():
             table, _, key = dotted.rpartition(".")
             if table not in SCHEMA or key not in SCHEMA[table]:

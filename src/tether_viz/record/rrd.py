@@ -16,6 +16,7 @@ scrubbed with the time cursor.
 """
 
 import json
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from tether_viz.record import channels as C
+from tether_viz.result import Sample
 
 if not rr.__version__.startswith(C.RERUN_SDK_PIN + "."):  # pragma: no cover
     raise ImportError(f"tether_viz's .rrd layout needs rerun-sdk {C.RERUN_SDK_PIN}.*, found {rr.__version__}")
@@ -206,13 +208,20 @@ class RerunRecorder:
             xy = np.asarray(xy, float) * km
             return np.concatenate([xy, np.zeros(xy.shape[:-1] + (1,))], -1).astype(np.float32)
 
-        # exact copies of every Sample field
-        for name in ("q", "q_dot", "nodes_r", "nodes_v", "station_r", "station_v", "tension", "temperature"):
-            cols(f"{C.E_DATA}/{name}", np.stack([np.asarray(getattr(s, name), float).ravel() for s in batch]))
-        for name in ("t", "altitude", "speed", "relative_speed", "flight_path_angle", "drag", "tether_force",
-                     "knudsen", "cd", "heat_flux", "energy", "angular_momentum", "earth_angle", "absorbed_heat",
-                     "radiated_heat"):
-            cols(f"{C.E_DATA}/{name}", [getattr(s, name) for s in batch])
+        # exact copies of every Sample field (shapes recorded once, for the reader)
+        shapes = {}
+        for f in fields(Sample):
+            if f.name == "phase":
+                continue
+            if isinstance(getattr(batch[0], f.name), np.ndarray):
+                arr = np.stack([np.asarray(getattr(s, f.name), float) for s in batch])
+                shapes[f.name] = list(arr.shape[1:])
+                cols(f"{C.E_DATA}/{f.name}", arr.reshape(n, -1))
+            else:
+                shapes[f.name] = []
+                cols(f"{C.E_DATA}/{f.name}", [getattr(s, f.name) for s in batch])
+        if self.n_sent == n:
+            rec.log(C.E_DATA, rr.AnyValues(shapes_json=json.dumps(shapes)), static=True)
         phase = np.array([C.PHASES.index(s.phase) for s in batch], float)
         cols(f"{C.E_DATA}/phase", phase)
 
