@@ -339,8 +339,8 @@ def test_with_values_rejects_unknown_keys():
 
 
 def test_with_values_returns_validated_copy():
-    """BUG: Scenario.values holds the tables as MappingProxyType, which with_values does not recognise as
-    tables (isinstance(..., dict) is False): it then assigns into the read-only proxy (TypeError)."""
+    """(Failed with TypeError while with_values treated Scenario.values' MappingProxyType tables as
+    non-tables and assigned into the read-only proxy; passes since with_values uses Scenario.document().)"""
     s = load_scenario(SCENARIOS / "paper_20km_1mm.toml")
     t = s.with_values({"tether.length_km": 30})
     assert isinstance(t, Scenario)

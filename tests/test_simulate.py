@@ -196,12 +196,6 @@ def test_interrupt_finishes_the_run_cleanly():
     assert len(r.t) >= 30
 
 
-def test_tether_force_on_the_capsule_is_the_first_link_tension():
-    r = simulate(case(4, **SHORT))
-    m = r.phase == "reentry"
-    np.testing.assert_allclose(r.tether_force[m], np.abs(r.tension[m, 0]))
-
-
 def test_chain_masses_lump_the_tether_equally():
     sc = case(5)
     chain = reentry_chain(sc, atmosphere_model("none"))

@@ -202,6 +202,94 @@ def cmd_study(args) -> int:
     return 0 if all(r["status"] == "ok" for r in rows) else 1
 
 
+def _view_result(path: str, quiet: bool, prog: str):
+    """The Result to show: a recording loaded as is, or a scenario (.toml) simulated first (with progress)."""
+    p = Path(path)
+    if p.suffix.lower() == ".toml":
+        from tether_viz.simulate import simulate
+
+        return simulate(load_scenario(p), sinks=[ProgressBar(enabled=not quiet)])
+    if not p.exists():
+        raise _ViewInputError(f"{path}: no such file")
+    if p.is_dir() or p.suffix.lower() not in (".mcap", ".rrd"):
+        raise _ViewInputError(f"{path}: expected a recording (.mcap or .rrd) or a scenario (.toml)")
+    try:
+        from tether_viz.recording import load
+    except ImportError as err:
+        raise _ViewInputError(f"cannot read recordings: tether_viz.recording.load is not available ({err})") from None
+    from tether_viz.recording import RecordingError
+
+    try:
+        return load(p)
+    except RecordingError as err:
+        raise _ViewInputError(str(err)) from None
+    except (OSError, ValueError, KeyError) as err:
+        raise _ViewInputError(f"{path}: cannot read the recording: {err}") from None
+
+
+class _ViewInputError(Exception):
+    """A recording or scenario the viewer cannot show."""
+
+
+def cmd_view(args) -> int:
+    from tether_viz.view.scene import FramesError, build_frames
+    from tether_viz.view.viser_app import LOOPBACK, ViewerError, serve
+
+    if args.host not in LOOPBACK and not args.allow_remote:
+        print(f"tether-viz view: error: refusing to listen on {args.host} (not loopback); pass --allow-remote to "
+              "expose the viewer on the network", file=sys.stderr)
+        return 2
+    try:
+        frames = build_frames(_view_result(args.input, args.quiet, "view"))
+        app = serve(frames, host=args.host, port=args.port, mode=args.camera, scale=args.tether_scale,
+                    allow_remote=args.allow_remote)
+    except (_ViewInputError, FramesError, ViewerError) as err:
+        print(f"tether-viz view: error: {err}", file=sys.stderr)
+        return 2
+    host = f"[{args.host}]" if ":" in args.host else args.host
+    print(f"tether-viz: viewer at http://{host}:{app.server.get_port()}/  (Ctrl+C to stop)", flush=True)
+    try:
+        import threading
+
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.stop()
+    return 0
+
+
+def cmd_export(args) -> int:
+    from tether_viz.view.export import export_html
+    from tether_viz.view.scene import FramesError, build_frames
+    from tether_viz.view.viser_app import ViewerError
+
+    if not args.html and not args.viser:
+        print("tether-viz export: error: give --html OUT.html (and/or --viser OUT.viser)", file=sys.stderr)
+        return 2
+    try:
+        frames = build_frames(_view_result(args.input, args.quiet, "export"))
+        html_path = args.html
+        if html_path:
+            export_html(frames, html_path, viser_path=args.viser, mode=args.camera, scale=args.tether_scale,
+                        duration_s=args.duration)
+        else:
+            from tether_viz.view.export import record
+
+            Path(args.viser).write_bytes(record(frames, mode=args.camera, scale=args.tether_scale,
+                                                duration_s=args.duration))
+    except (_ViewInputError, FramesError, ViewerError) as err:
+        print(f"tether-viz export: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"tether-viz export: error: cannot write the output: {err}", file=sys.stderr)
+        return 2
+    for out in (args.html, args.viser):
+        if out:
+            print(f"tether-viz: wrote {out}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tether-viz",
@@ -253,6 +341,45 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     study.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=cmd_study)
+
+    modes = "follow (the capsule at the centre), local_vertical (LVLH: local vertical up, flight direction to " \
+            "the right) or earth (the whole Earth)"
+    view = sub.add_parser("view", help="3-D viewer in the browser: scrub the swing, release and reentry",
+                          description="Open a viser server (http://127.0.0.1:8080/ by default) showing a run in 3-D: "
+                                      "Earth at true scale rotating with time, station, capsule, tether, trails, the "
+                                      "atmosphere's 120 km shell; a time slider, play/pause, speed, jumps to the "
+                                      "events, the current state, plots and the heat-shield temperature profile. "
+                                      "INPUT is a recording (.mcap or .rrd, replayed without re-running) or a "
+                                      "scenario (.toml, simulated first). Ctrl+C stops the server.")
+    view.add_argument("input", metavar="RECORDING|SCENARIO", help=".mcap/.rrd recording or .toml scenario")
+    view.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, loopback only)")
+    view.add_argument("--port", type=int, default=8080, help="port (default: 8080; 0 picks a free one; a port in "
+                      "use is an error)")
+    view.add_argument("--allow-remote", action="store_true", help="allow a --host that is not loopback (exposes "
+                      "the viewer to the network)")
+    view.add_argument("--camera", choices=["follow", "local_vertical", "earth"], default="follow",
+                      help=f"initial camera mode: {modes} (default: follow; switch in the GUI)")
+    view.add_argument("--tether-scale", type=float, default=1.0, metavar="S",
+                      help="draw the tether (and station offset) S times longer; labelled in the viewer (default 1)")
+    view.add_argument("-q", "--quiet", action="store_true", help="no progress bar when simulating a scenario")
+    view.set_defaults(func=cmd_view)
+
+    export = sub.add_parser("export", help="write a self-contained offline HTML replay of a run",
+                            description="Write one HTML file (viser's client with the scene recording embedded) that "
+                                        "replays the run in a browser from disk: no Python, no server, no network. "
+                                        "It has a playback bar (play/pause, scrub, speed) and a label at the capsule "
+                                        "with time, phase, altitude, speed, heat flux and surface temperature. "
+                                        "INPUT is a recording (.mcap/.rrd) or a scenario (.toml, simulated first).")
+    export.add_argument("input", metavar="RECORDING|SCENARIO", help=".mcap/.rrd recording or .toml scenario")
+    export.add_argument("--html", metavar="OUT.html", help="the offline HTML file to write")
+    export.add_argument("--viser", metavar="OUT.viser", help="also write the raw viser scene recording")
+    export.add_argument("--camera", choices=["follow", "local_vertical", "earth"], default="follow",
+                        help=f"camera mode of the replay: {modes} (default: follow)")
+    export.add_argument("--tether-scale", type=float, default=1.0, metavar="S", help="tether drawing scale")
+    export.add_argument("--duration", type=float, default=60.0, metavar="SECONDS",
+                        help="playback length of the whole run at 1x (default: 60 s)")
+    export.add_argument("-q", "--quiet", action="store_true", help="no progress bar when simulating a scenario")
+    export.set_defaults(func=cmd_export)
     return parser
 
 

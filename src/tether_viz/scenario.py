@@ -203,7 +203,11 @@ def _check(path: str, dotted: str, value: Any, spec: Key) -> Any:
     """Return the value converted to the key's type, or raise ScenarioError."""
 
     def fail(why: str = ""):
-        raise ScenarioError(path, dotted, f"{value!r} is not allowed{': ' + why if why else ''}; must be {_describe(spec)}")
+        if isinstance(value, int) and value.bit_length() > 64:
+            shown = f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+        else:
+            shown = repr(value)
+        raise ScenarioError(path, dotted, f"{shown} is not allowed{': ' + why if why else ''}; must be {_describe(spec)}")
 
     kinds = spec.kind if isinstance(spec.kind, tuple) else (spec.kind,)
     if isinstance(value, bool):
@@ -213,7 +217,10 @@ def _check(path: str, dotted: str, value: Any, spec: Key) -> Any:
             fail()
         return value
     if float in kinds and isinstance(value, (int, float)):
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            fail("too large")
         if not math.isfinite(value):
             fail("not finite")
     elif int in kinds and isinstance(value, int):
@@ -378,6 +385,6 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(str(path), "", f"cannot be read ({err})") from None
     try:
         doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
+    except (tomllib.TOMLDecodeError, ValueError) as err:  # ValueError: e.g. an integer too long to parse
         raise ScenarioError(str(path), "", f"is not valid TOML ({err})") from None
     return from_dict(doc, source=str(path), text=text)

@@ -184,16 +184,20 @@ def _external_forces(chain: Chain, z, w, u):
         link_force = (chain.link_drag_factor * density[1:].reshape(along.shape)
                       * (cd[1:].reshape(along.shape) * np.abs(along.imag)
                          + chain.friction_factor * np.abs(along.real))) * pw
-        force[:-1] += link_force @ chain.quad_inner
+        inner = link_force @ chain.quad_inner
+        force[:-1] += inner
         force[1:] += link_force @ chain.quad_s
-    return force, drag_c, density[0], mean_free_path[0] / chain.capsule_diameter, cd_c, speed_c
+        link1_share = inner[0]  # the capsule's share of link 1's drag, passed on by the massless link
+    else:
+        link1_share = 0j
+    return force, drag_c, density[0], mean_free_path[0] / chain.capsule_diameter, cd_c, speed_c, link1_share
 
 
 def _solve(chain: Chain, y: np.ndarray):
     """Generalised accelerations, tensions, node forces (complex) and the capsule diagnostics at y."""
     n = chain.links
     z, w, u, phi_dot = _complex_state(chain, y)
-    force, drag_c, rho_c, kn_c, cd_c, speed_c = _external_forces(chain, z, w, u)
+    force, drag_c, rho_c, kn_c, cd_c, speed_c, link1_share = _external_forces(chain, z, w, u)
     inv_m = chain.inverse_masses
     if n:
         # Constraint of link k (nodes k-1, k): u_k · (a_k − a_{k−1}) = −ℓ φ̇_k², with
@@ -221,14 +225,15 @@ def _solve(chain: Chain, y: np.ndarray):
     qdd[1] = (a0.imag - 2.0 * radius_dot * theta_dot) / radius
     if n:
         qdd[2:] = (np.conj(u) * (acc[1:] - acc[:-1])).imag / chain.link_length - qdd[1]
-    return qdd, tension, force, acc, z, w, u, drag_c, rho_c, kn_c, cd_c, speed_c
+    return qdd, tension, force, acc, z, w, u, drag_c, rho_c, kn_c, cd_c, speed_c, link1_share
 
 
 def evaluate(chain: Chain, y: np.ndarray) -> Forces:
     """Solve the equations of motion at state ``y = [q, q̇]`` in O(N); see the module docstring."""
-    qdd, tension, force, acc, z, w, u, drag_c, rho_c, kn_c, cd_c, speed_c = _solve(chain, y)
+    qdd, tension, force, acc, z, w, u, drag_c, rho_c, kn_c, cd_c, speed_c, link1_share = _solve(chain, y)
     pair = lambda c: np.stack([np.real(c), np.imag(c)], -1)  # noqa: E731
-    tether_force = pair(tension[0] * u[0]) if chain.links else np.zeros(2)
+    # eq. (B2): everything the tether applies to the capsule: link 1's tension and its drag share
+    tether_force = pair(tension[0] * u[0] + link1_share) if chain.links else np.zeros(2)
     return Forces(pair(z), pair(w), qdd, tension, pair(acc), pair(drag_c), tether_force,
                   float(rho_c), float(kn_c), float(cd_c), float(speed_c))
 

@@ -27,7 +27,7 @@ def client_html() -> str:
     return (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text()
 
 
-def embed(scene_bytes: bytes, dark_mode: bool = False, title: str | None = None) -> str:
+def embed(scene_bytes: bytes, dark_mode: bool = True, title: str | None = None) -> str:
     """viser's client page with a recording embedded (what StateSerializer.as_html does)."""
     page = client_html()
     b64 = base64.b64encode(scene_bytes).decode("ascii")

@@ -8,8 +8,9 @@ cursor, and the heat-shield temperature profile.
 
 from __future__ import annotations
 
+import contextlib
 import html
-import os
+import io
 import socket
 import threading
 import time
@@ -49,7 +50,8 @@ def start_server(host: str = "127.0.0.1", port: int = 8080):
     if port != 0 and not port_free(host, port):
         raise ViewerError(f"port {port} on {host} is in use; pick another with --port (or --port 0 for any free port)")
     try:
-        server = viser.ViserServer(host=host, port=port, verbose=False)
+        with contextlib.redirect_stdout(io.StringIO()):   # viser prints a banner even when not verbose
+            server = viser.ViserServer(host=host, port=port, verbose=False)
     except OSError as err:
         raise ViewerError(f"cannot listen on {host}:{port}: {err}") from None
     if port != 0 and server.get_port() != port:   # viser moves on to the next port when one is busy
@@ -76,14 +78,14 @@ class SceneNodes:
         r = fr.earth_radius_km
         self.world = sc.add_frame("/world", show_axes=False)
         self.earth = sc.add_frame("/world/earth", show_axes=False)
-        sc.add_icosphere("/world/earth/globe", radius=r, color=(35, 85, 170), subdivisions=int(os.environ.get("TV_SUB", 4)))
+        sc.add_icosphere("/world/earth/globe", radius=r, color=(35, 85, 170), subdivisions=4)
         grid, prime = graticule(r)
-        sc.add_line_segments("/world/earth/graticule", points=grid, colors=(150, 190, 235), line_width=1.0)
-        sc.add_line_segments("/world/earth/prime_meridian", points=prime, colors=(255, 210, 0), line_width=2.5)
+        sc.add_line_segments("/world/earth/graticule", points=grid, colors=(150, 190, 235), thickness=1.0, thickness_units="screen")
+        sc.add_line_segments("/world/earth/prime_meridian", points=prime, colors=(255, 210, 0), thickness=2.5, thickness_units="screen")
         sc.add_icosphere("/world/earth/atmosphere", radius=r + ATMOSPHERE_SHELL_KM, color=(120, 180, 255),
-                         subdivisions=int(os.environ.get("TV_SUB", 4)), opacity=0.12, side="double", cast_shadow=False, receive_shadow=False)
+                         subdivisions=4, opacity=0.15, side="front", cast_shadow=False, receive_shadow=False)
         self.tether = sc.add_line_segments("/world/tether", points=fr.tether_segments(0, scale),
-                                           colors=(240, 240, 240), line_width=3.0)
+                                           colors=(240, 240, 240), thickness=3.0, thickness_units="screen")
         self.tether_masses = sc.add_point_cloud("/world/tether_masses",
                                                 points=(fr.nodes_rel[0, 1:] * scale).astype(np.float32),
                                                 colors=(255, 255, 255), point_size=0.4, point_shape="circle",
@@ -99,9 +101,9 @@ class SceneNodes:
             hs = []
             for k, c in enumerate(chunks):
                 hs.append(sc.add_line_segments(f"/world/inertial/{which}_trail/c{k}", points=c.points, colors=color,
-                                               line_width=2.0, position=tuple(c.anchor_km), visible=False))
+                                               thickness=2.0, thickness_units="screen", position=tuple(c.anchor_km), visible=False))
             head = sc.add_line_segments(f"/world/inertial/{which}_trail/head", points=np.zeros((1, 2, 3), np.float32),
-                                        colors=color, line_width=2.0, visible=False)
+                                        colors=color, thickness=2.0, thickness_units="screen", visible=False)
             self.chunks[which] = (chunks, hs, [False] * len(hs), head)
         self.event_labels = []
         for kind, label, t_ev, i_ev, _ in fr.events:
@@ -232,7 +234,7 @@ class ViewerApp:
             ("Surface temperature [K]", [fr.surface_temperature[self.pi]], ["T K"], ["#ff7f0e"]),
         ]
         self.plots = []
-        with gui.add_folder("Plots", expand_by_default=os.environ.get("TV_PLOTS","1")=="1"):
+        with gui.add_folder("Plots"):
             for title, ys, labels, colors in self.plot_defs:
                 series = [uplot.Series(label="t [s]")]
                 series += [uplot.Series(label=lb, stroke=c, width=1.5) for lb, c in zip(labels, colors)]
@@ -241,7 +243,7 @@ class ViewerApp:
                     data=_cursor_data(x, ys, fr.t[0]), series=tuple(series), title=title, aspect=2.2,
                     scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
                     legend=uplot.Legend(show=False)))
-        with gui.add_folder("Heat shield profile", expand_by_default=os.environ.get("TV_PLOTS","1")=="1"):
+        with gui.add_folder("Heat shield profile"):
             depth_mm = fr.depth * 1e3
             self.depth_mm = depth_mm
             tmin, tmax = float(np.nanmin(fr.temperature)), float(np.nanmax(fr.temperature))

@@ -1,0 +1,242 @@
+"""The viewer in a real headless Chromium (Debian's, driven by Playwright): live viser GUI, offline HTML,
+Rerun web viewer. Screenshots go to test-artifacts/. Skipped only when chromium is absent and CI is unset."""
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.browser
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+FLAGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-quic",
+         "--disable-background-networking"]
+SHORT = {"name": "short_20km", "tether": {"length_km": 20, "diameter_mm": 1.0, "links": 4},
+         "run": {"end_altitude_km": 120, "output_step_s": 5.0}}
+
+
+def _chromium():
+    path = shutil.which("chromium")
+    if path is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed but CI is set: the browser tests must run in CI")
+        pytest.skip("chromium not installed (set CI=true to make this a failure)")
+    return path
+
+
+@pytest.fixture(scope="module")
+def browser():
+    path = _chromium()
+    from playwright.sync_api import sync_playwright
+
+    ARTIFACTS.mkdir(exist_ok=True)
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=path, headless=True, args=FLAGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def result():
+    from tether_viz.scenario import from_dict
+    from tether_viz.simulate import simulate
+
+    return simulate(from_dict(SHORT))
+
+
+def _not_background(png: Path, box=None) -> float:
+    """Fraction of pixels (in box) that differ clearly from the most common colour."""
+    from PIL import Image
+
+    im = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    if box is not None:
+        x0, y0, x1, y1 = box
+        im = im[y0:y1, x0:x1]
+    flat = im.reshape(-1, 3)
+    vals, counts = np.unique(flat, axis=0, return_counts=True)
+    bg = vals[np.argmax(counts)]
+    return float(np.mean(np.abs(flat - bg).sum(axis=1) > 30))
+
+
+def _readout(page) -> dict:
+    text = page.locator("body").inner_text()
+    m = re.search(r"\btime\s+(-?[\d.]+) s", text)
+    ph = re.search(r"\bphase\s+(swing|reentry)", text)
+    alt = re.search(r"\baltitude\s+(-?[\d.]+) km", text)
+    assert m and ph and alt, text[:2000]
+    return {"t": float(m.group(1)), "phase": ph.group(1), "altitude": float(alt.group(1))}
+
+
+def _wait_readout(page, pred, timeout=20.0):
+    end = time.time() + timeout
+    while True:
+        r = _readout(page)
+        if pred(r) or time.time() > end:
+            return r
+        page.wait_for_timeout(200)
+
+
+def test_live_viewer(browser, result):
+    from tether_viz.view import build_frames
+    from tether_viz.view.viser_app import serve
+
+    fr = build_frames(result)
+    app = serve(fr, host="127.0.0.1", port=0)
+    try:
+        port = app.server.get_port()
+        page = browser.new_page(viewport={"width": 1100, "height": 720})
+        page.goto(f"http://127.0.0.1:{port}/")
+        page.get_by_text("Connected").wait_for(timeout=30000)
+        r0 = _wait_readout(page, lambda r: r["t"] == 0.0)
+        assert r0["t"] == 0.0 and r0["phase"] == "swing"
+        earth0 = np.array(app.nodes.earth.position)
+
+        # 1. move the time slider: click at the middle of its track
+        track = page.locator(".mantine-Slider-root").first
+        box = track.bounding_box()
+        page.mouse.click(box["x"] + 0.5 * box["width"], box["y"] + box["height"] / 2)
+        r1 = _wait_readout(page, lambda r: r["t"] > 0)
+        t_mid = 0.5 * fr.t[-1]
+        assert abs(r1["t"] - t_mid) < 0.15 * fr.t[-1], (r1, t_mid)
+        i1 = app.frame
+        assert abs(fr.t[i1] - r1["t"]) < 5.1 and r1["phase"] == fr.phase[i1]
+        assert abs(r1["altitude"] - fr.altitude[i1] / 1e3) < 0.01
+        # the scene moved: the Earth's node is at -origin (floating origin), the tether follows the nodes
+        np.testing.assert_allclose(app.nodes.earth.position, -fr.origin_km[i1], rtol=0, atol=1e-6)
+        assert np.linalg.norm(np.array(app.nodes.earth.position) - earth0) > 100.0
+        np.testing.assert_allclose(app.nodes.tether.points[:, 0] + fr.origin_km[i1], fr.nodes_km[i1, :-1], atol=1e-3)
+
+        # 2. a phase button: Release
+        page.get_by_role("button", name="Release").click(force=True)
+        i_rel = fr.event_index("release")
+        r2 = _wait_readout(page, lambda r: abs(r["t"] - fr.t[i_rel]) < 0.06)
+        assert abs(r2["t"] - result.event_time("release")) < 0.06 and r2["phase"] == "reentry"
+        assert app.frame == i_rel
+        np.testing.assert_allclose(app.nodes.station.position, fr.station_rel[i_rel], atol=1e-6)
+        page.screenshot(path=str(ARTIFACTS / "viewer_release.png"))
+
+        # 3. play: time advances, the button turns into Pause; pause again
+        page.get_by_role("button", name="Play").click(force=True)
+        page.get_by_role("button", name="Pause").wait_for(timeout=10000)
+        r3 = _wait_readout(page, lambda r: r["t"] > r2["t"] + 20)
+        assert r3["t"] > r2["t"] + 20, (r2, r3)
+        assert app.frame > i_rel
+        page.get_by_role("button", name="Pause").click(force=True)
+        page.get_by_role("button", name="Play").wait_for(timeout=10000)
+        assert not app.playing
+
+        # 4. jump to the end and check the pixels of the scene are not all background
+        page.get_by_role("button", name="End").click(force=True)
+        r4 = _wait_readout(page, lambda r: abs(r["t"] - fr.t[-1]) < 0.1)
+        assert abs(r4["t"] - fr.t[-1]) < 0.1 and abs(r4["altitude"] - 120.0) < 0.5
+        page.wait_for_timeout(1000)
+        shot = ARTIFACTS / "viewer_end.png"
+        page.screenshot(path=str(shot))
+        assert _not_background(shot, (0, 0, 700, 720)) > 0.05
+        page.close()
+    finally:
+        app.stop()
+
+
+def test_offline_html(browser, result, tmp_path):
+    from tether_viz.view.export import export_html
+
+    out = export_html(result, tmp_path / "run.html", duration_s=20.0)
+    assert out.stat().st_size > 100_000
+    ctx = browser.new_context(viewport={"width": 800, "height": 560}, offline=True)
+    page = ctx.new_page()
+    requests = []
+    page.on("request", lambda req: requests.append(req.url))
+    page.goto(out.as_uri())
+    page.locator("canvas").first.wait_for(timeout=30000)
+
+    # viser's playback bar: its time field advances by itself (the state label is drawn in the canvas)
+    field = page.locator("input").first
+    field.wait_for(timeout=30000)
+
+    def playback_time():
+        try:
+            return float(field.input_value())
+        except ValueError:
+            return -1.0
+
+    end = time.time() + 30
+    while time.time() < end and playback_time() <= 0.5:
+        page.wait_for_timeout(300)
+    first = playback_time()
+    page.screenshot(path=str(ARTIFACTS / "offline_html_a.png"))
+    end = time.time() + 20
+    while time.time() < end and playback_time() < first + 3.0:
+        page.wait_for_timeout(300)
+    later = playback_time()
+    assert first > 0.5 and later >= first + 3.0, (first, later)   # the replay plays by itself
+    shot = ARTIFACTS / "offline_html.png"
+    page.screenshot(path=str(shot))
+    assert _not_background(shot) > 0.05
+    from PIL import Image
+
+    a = np.asarray(Image.open(ARTIFACTS / "offline_html_a.png").convert("RGB")).astype(int)
+    b = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    assert np.mean(np.abs(a - b).sum(axis=2) > 30) > 0.001   # the scene moved between the two moments
+    assert all(u.startswith(("file:", "data:", "blob:")) for u in requests), requests
+    ctx.close()
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_rerun_web_viewer(browser, tmp_path):
+    rerun = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if not Path(rerun).exists():
+        pytest.fail("the rerun CLI (from rerun-sdk) is missing")
+    toml = tmp_path / "short.toml"
+    toml.write_text('name = "short_20km"\n[tether]\nlength_km = 20\ndiameter_mm = 1.0\nlinks = 4\n'
+                    "[run]\nend_altitude_km = 120\noutput_step_s = 5.0\n")
+    rrd = tmp_path / "short.rrd"
+    run = subprocess.run([sys.executable, "-m", "tether_viz", "run", str(toml), "-q", "--rrd", str(rrd), "--no-mcap"],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and rrd.exists(), run.stderr
+    web, grpc = _free_port(), _free_port()
+    log = open(tmp_path / "rerun.log", "wb")
+    proc = subprocess.Popen([rerun, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web),
+                             "--port", str(grpc), str(rrd)], stdout=log, stderr=subprocess.STDOUT)
+    try:
+        page = browser.new_page(viewport={"width": 900, "height": 600})
+        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+        end = time.time() + 20
+        while True:
+            try:
+                page.goto(url, timeout=10000)
+                break
+            except Exception:
+                if time.time() > end:
+                    raise
+                time.sleep(0.5)
+        page.locator("canvas").first.wait_for(timeout=30000)
+        shot = ARTIFACTS / "rerun_web.png"
+        end = time.time() + 40
+        while True:   # poll until the viewer has drawn the recording (software rendering is slow)
+            page.wait_for_timeout(2000)
+            page.screenshot(path=str(shot))
+            if _not_background(shot) > 0.2 or time.time() > end:
+                break
+        assert proc.poll() is None, (tmp_path / "rerun.log").read_text()
+        assert _not_background(shot) > 0.05
+        page.close()
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        log.close()
