@@ -248,14 +248,9 @@ def cmd_view(args) -> int:
         return 2
     host = f"[{args.host}]" if ":" in args.host else args.host
     print(f"tether-viz: viewer at http://{host}:{app.server.get_port()}/  (Ctrl+C to stop)", flush=True)
-    try:
-        import threading
+    from tether_viz.view.viser_app import wait_forever
 
-        threading.Event().wait()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        app.stop()
+    wait_forever(app)   # Ctrl+C or SIGTERM stops the server
     return 0
 
 
@@ -287,6 +282,13 @@ def cmd_export(args) -> int:
     for out in (args.html, args.viser):
         if out:
             print(f"tether-viz: wrote {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_keys(args) -> int:
+    from tether_viz.scenario import reference_table
+
+    print(reference_table())
     return 0
 
 
@@ -341,6 +343,11 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
     study.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=cmd_study)
+
+    keys = sub.add_parser("keys", help="list every scenario key with its default, unit and allowed values",
+                          description="Print the scenario reference: every TOML key, its default and what is "
+                                      "allowed, as a Markdown table.")
+    keys.set_defaults(func=cmd_keys)
 
     modes = "follow (the capsule at the centre), local_vertical (LVLH: local vertical up, flight direction to " \
             "the right) or earth (the whole Earth)"

@@ -184,6 +184,24 @@ def all_keys() -> list[str]:
     return [f"{t}.{k}" if t else k for t, keys in SCHEMA.items() for k in keys]
 
 
+def reference_table() -> str:
+    """Every scenario key with its default and what is allowed, as a Markdown table."""
+    lines = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    for table, keys in SCHEMA.items():
+        for key, spec in keys.items():
+            name = f"[{table}] {key}" if table else key
+            if spec.default is REQUIRED:
+                default = "required"
+            elif spec.default is DERIVED or spec.default is None:
+                default = "—"
+            else:
+                default = f"`{spec.default!r}`".replace("'", '"')
+            lines.append(f"| `{name}` | {default} | {_describe(spec)} | {spec.help} |")
+    for key, spec in LAYER_KEYS.items():
+        lines.append(f"| `[[heat_shield.layers]] {key}` | required | {_describe(spec)} | {spec.help} |")
+    return "\n".join(lines)
+
+
 def _describe(spec: Key) -> str:
     if spec.choices and spec.kind == str:
         return "one of " + ", ".join(f'"{x}"' for x in spec.choices)

@@ -47,6 +47,8 @@ def start_server(host: str = "127.0.0.1", port: int = 8080):
     """A ViserServer on exactly host:port (port 0: any free port); ViewerError if it is taken."""
     import viser
 
+    if not 0 <= int(port) <= 65535:
+        raise ViewerError(f"port {port} is out of range (0-65535; 0 picks a free port)")
     if port != 0 and not port_free(host, port):
         raise ViewerError(f"port {port} on {host} is in use; pick another with --port (or --port 0 for any free port)")
     try:
@@ -415,6 +417,23 @@ class ViewerApp:
     def stop(self):
         self._stop.set()
         self.server.stop()
+
+
+def wait_forever(app: "ViewerApp") -> None:
+    """Block until Ctrl+C or SIGTERM, then stop the server."""
+    import signal
+
+    def _term(_sig, _frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, _term)
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        app.stop()
 
 
 def serve(frames: Frames, host: str = "127.0.0.1", port: int = 8080, mode: str = "follow", scale: float = 1.0,
