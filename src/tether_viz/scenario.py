@@ -68,6 +68,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "diameter_m": Key(float, c.CAPSULE_DIAMETER_M, "capsule diameter (m); frontal area π d²/4, Knudsen length d", 0, 100, True),
         "nose_radius_m": Key(float, DERIVED, "nose radius for Sutton–Graves heating (m; default diameter/2)", 0, 100, True),
         "drag": Key((str, float), "bridging", "\"bridging\" (Knudsen bridging, Appendix A) or a constant C_D", 0, 10, True, ("bridging",)),
+        "drag_scale": Key(float, 1.0, "factor on the capsule's drag coefficient (dispersions)", 0, 10, True),
     },
     "tether": {
         "length_km": Key(float, REQUIRED, "tether length (km); also sets the swing", 0, 1000, True),
@@ -80,12 +81,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "release": {
         "swing_start_deg": Key(float, c.SWING_START_DEG, "tether angle from the local vertical when the swing starts (deg)", 0, 90, True),
+        "cut_angle_deg": Key(float, 0.0, "tether angle from the local vertical at which it is cut (deg; negative: before "
+                             "the vertical, positive: after it)", -45, 45),
         "altitude_km": Key(float, None, "instead of the swing: release altitude of the capsule (km)", 0, 100000, True),
         "speed_m_s": Key(float, None, "instead of the swing: inertial release speed (m/s)", 0, 20000, True),
         "flight_path_angle_deg": Key(float, None, "instead of the swing: inertial flight path angle at release (deg)", -90, 90),
     },
     "atmosphere": {
         "model": Key(str, "us1976", "atmosphere model", choices=("us1976", "none")),
+        "density_scale": Key(float, 1.0, "factor on the model's density (dispersions; mean free path scales by its inverse)",
+                             0, 100, True),
     },
     "heat_shield": {
         "emissivity": Key(float, 0.85, "surface emissivity ε", 0, 1, True),
@@ -126,6 +131,7 @@ class Scenario:
     capsule_diameter: float
     nose_radius: float
     capsule_cd: float | None  # None: Knudsen bridging
+    capsule_cd_scale: float
     tether_length: float
     tether_diameter: float
     tether_density: float
@@ -134,10 +140,12 @@ class Scenario:
     drag_points_per_link: int
     tensile_strength: float
     swing_start: float | None  # rad; None when the release state is given
+    cut_angle: float  # rad, tether angle from the vertical at the cut (swing only)
     release_altitude: float | None
     release_speed: float | None
     release_flight_path_angle: float | None
     atmosphere: str
+    density_scale: float
     emissivity: float
     initial_temperature: float
     layers: tuple[Layer, ...]
@@ -321,8 +329,8 @@ def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
 
     given = [k for k in ("altitude_km", "speed_m_s", "flight_path_angle_deg") if k in doc.get("release", {})]
     if given:
-        if "swing_start_deg" in doc.get("release", {}):
-            raise ScenarioError(path, "release.swing_start_deg", "give either swing_start_deg or the release state "
+        if {"swing_start_deg", "cut_angle_deg"} & set(doc.get("release", {})):
+            raise ScenarioError(path, "release.swing_start_deg", "give either the swing (swing_start_deg, cut_angle_deg) or the release state "
                                 "(altitude_km, speed_m_s, flight_path_angle_deg), not both")
         missing = [k for k in ("altitude_km", "speed_m_s", "flight_path_angle_deg") if k not in given]
         if missing:
@@ -366,6 +374,7 @@ def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
         capsule_diameter=cap["diameter_m"],
         nose_radius=nose,
         capsule_cd=None if drag == "bridging" else float(drag),
+        capsule_cd_scale=cap["drag_scale"],
         tether_length=teth["length_km"] * 1e3,
         tether_diameter=teth["diameter_mm"] * 1e-3,
         tether_density=teth["density_kg_m3"],
@@ -374,10 +383,12 @@ def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
         drag_points_per_link=teth["drag_points_per_link"],
         tensile_strength=teth["tensile_strength_Pa"],
         swing_start=swing,
+        cut_angle=math.radians(rel["cut_angle_deg"]),
         release_altitude=rel["altitude_km"] * 1e3 if swing is None else None,
         release_speed=rel["speed_m_s"] if swing is None else None,
         release_flight_path_angle=math.radians(rel["flight_path_angle_deg"]) if swing is None else None,
         atmosphere=t["atmosphere"]["model"],
+        density_scale=t["atmosphere"]["density_scale"],
         emissivity=hs["emissivity"],
         initial_temperature=hs["initial_temperature_K"],
         layers=_read_layers(path, hs["layers"]),

@@ -73,6 +73,7 @@ def reentry_chain(scenario: Scenario, atmosphere) -> ch.Chain:
         skin_friction=scenario.skin_friction,
         quad_s=s,
         quad_w=w,
+        capsule_cd_scale=scenario.capsule_cd_scale,
     )
 
 
@@ -326,7 +327,7 @@ def simulate(scenario: Scenario, sinks=()) -> Result:
 
 
 def _simulate(scenario: Scenario, sinks: tuple) -> Result:
-    atmosphere = atmosphere_model(scenario.atmosphere)
+    atmosphere = atmosphere_model(scenario.atmosphere, scenario.density_scale)
     run = _Run(scenario, sinks)
     reentry = _Phase("reentry", reentry_chain(scenario, atmosphere), scenario.links)
     run.heat = _HeatShield(scenario, reentry.chain)
@@ -342,7 +343,9 @@ def _simulate(scenario: Scenario, sinks: tuple) -> Result:
                                          scenario.swing_start)
             run.emit_event(Event(0.0, "swing_start", "tether at swing_start_deg from the local vertical"))
             run.emit(phase, 0.0, y0)
-            stop, t_stop, y_stop = _integrate(run, phase, 0.0, y0, {"release": lambda y: y[2]})
+            # the capsule starts ahead, α < 0 in its frame, and swings up through α = 0 (the vertical)
+            cut = scenario.cut_angle
+            stop, t_stop, y_stop = _integrate(run, phase, 0.0, y0, {"release": lambda y: y[2] - cut})
             if stop != "release":
                 return _finish(run, reentry, stop, t_stop, y_stop, release)
             f = ch.evaluate(phase.chain, y_stop)

@@ -381,14 +381,35 @@ class Vacuum:
 _MODELS: dict[str, type[US1976] | type[Vacuum]] = {"us1976": US1976, "none": Vacuum}
 
 
-def atmosphere_model(name: str) -> US1976 | Vacuum:
-    """Atmosphere model by name: ``"us1976"`` or ``"none"`` (vacuum).
+@dataclass(frozen=True)
+class Scaled:
+    """Another model with its density multiplied by ``factor`` (a dispersion of the atmosphere).
+
+    The number density scales with the mass density, so the mean free path scales by 1/factor.
+
+    >>> rho, _, mfp = Scaled(US1976(), 2.0).properties(0.0)
+    >>> print(f"{rho:.3f} {mfp:.4e}")
+    2.450 3.3166e-08
+    """
+
+    model: object
+    factor: float
+
+    def properties(self, altitude_m: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Density [kg/m^3], temperature [K] and mean free path [m] at altitude(s) [m]."""
+        rho, t, mfp = self.model.properties(altitude_m)
+        return rho * self.factor, t, mfp / self.factor
+
+
+def atmosphere_model(name: str, density_scale: float = 1.0) -> US1976 | Vacuum | Scaled:
+    """Atmosphere model by name: ``"us1976"`` or ``"none"`` (vacuum), its density scaled by ``density_scale``.
 
     >>> atmosphere_model("none")
     Vacuum()
     """
     try:
-        return _MODELS[name]()
+        model = _MODELS[name]()
+        return model if density_scale == 1.0 else Scaled(model, density_scale)
     except KeyError:
         allowed = ", ".join(repr(k) for k in _MODELS)
         raise ValueError(f"unknown atmosphere model {name!r}; allowed: {allowed}") from None

@@ -55,6 +55,7 @@ class Chain:
     skin_friction: float
     quad_s: np.ndarray
     quad_w: np.ndarray
+    capsule_cd_scale: float = 1.0
 
     @property
     def links(self) -> int:
@@ -173,7 +174,7 @@ def _external_forces(chain: Chain, z, w, u):
     # capsule: eq. (13)
     wc = complex(wind[0])
     speed_c = abs(wc)
-    cd_c = float(cd[0]) if chain.capsule_cd is None else chain.capsule_cd
+    cd_c = (float(cd[0]) if chain.capsule_cd is None else chain.capsule_cd) * chain.capsule_cd_scale
     drag_c = (chain.capsule_drag_factor * float(density[0]) * cd_c * speed_c) * wc
     force[0] += drag_c
 
