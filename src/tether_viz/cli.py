@@ -189,9 +189,9 @@ def cmd_study(args) -> int:
 
     study = load_study(args.study)
     out = Path(args.out or Path("recordings") / "studies" / study.name)
-    print(f"tether-viz: {len(study.cases)} cases and their untethered twins on {args.workers or 'all'} cores "
-          f"-> {out}", file=sys.stderr)
-    rows = run_study(study, out, workers=args.workers, progress=not args.quiet)
+    where = f"the Dask cluster at {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} cores"
+    print(f"tether-viz: {len(study.cases)} cases and their untethered twins on {where} -> {out}", file=sys.stderr)
+    rows = run_study(study, out, workers=args.workers, progress=not args.quiet, scheduler=args.scheduler)
     cols = [k for k in rows[0] if not k.startswith("_") and k in (*study.sweep, "status", "heat_flux_decrease_pct",
             "surface_temperature_decrease_pct", "beta_equiv_kg_m2", "equivalent_mass_decrease_pct",
             "equivalent_diameter_increase_pct", "min_tether_safety_factor")]
@@ -200,6 +200,47 @@ def cmd_study(args) -> int:
         print("  ".join(_format_value(row[c]) for c in cols))
     print(f"tether-viz: wrote {out / 'table.csv'} and figures", file=sys.stderr)
     return 0 if all(r["status"] == "ok" for r in rows) else 1
+
+
+def cmd_disperse(args) -> int:
+    from tether_viz.dispersion import DispersionError, load_dispersion, read_samples, run_dispersion
+    from tether_viz.executor import ExecutorError
+
+    try:
+        disp = load_dispersion(args.dispersion)
+        out = Path(args.out or Path("recordings") / "dispersions" / disp.name)
+        where = f"the Dask cluster at {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} cores"
+        twins = " and their untethered twins" if disp.twins else ""
+        print(f"tether-viz: {disp.samples} samples{twins} (seed {disp.seed}) on {where} -> {out}", file=sys.stderr)
+        try:
+            run = run_dispersion(disp, out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                                 resume=args.resume, parquet=args.parquet)
+        except KeyboardInterrupt:
+            kept = len(read_samples(out / "samples.csv"))
+            print(f"tether-viz: interrupted; {kept} of {disp.samples} samples are in {out / 'samples.csv'}; "
+                  f"run again with --resume to complete the rest", file=sys.stderr)
+            return 130
+    except (DispersionError, ExecutorError) as err:
+        print(f"tether-viz disperse: error: {err}", file=sys.stderr)
+        return 2
+    if args.resume:
+        print(f"tether-viz: ran {run.ran} samples; {disp.samples - run.ran} were already done", file=sys.stderr)
+    ok = sum(r["status"] == "ok" for r in run.rows)
+    print(f"{ok} of {len(run.rows)} samples ok")
+    failed = [r for r in run.rows if r["status"] != "ok"]
+    if failed:
+        print(f"first failure: sample {failed[0]['sample']}: {failed[0]['status']}")
+    print(f"{'output':<40} {'n':>4} {'mean':>12} {'95% CI of the mean':>27} {'std':>11} {'p05':>11} {'p95':>11}")
+    for s in run.statistics:
+        if s["n"]:
+            ci = f"[{_format_value(s['mean_ci_low'])}, {_format_value(s['mean_ci_high'])}]"
+            print(f"{s['output']:<40} {s['n']:>4} {_format_value(s['mean']):>12} {ci:>27} "
+                  f"{_format_value(s['std']):>11} {_format_value(s['p05']):>11} {_format_value(s['p95']):>11}")
+    top = [d for d in run.sensitivity if d["rank"] == 1 and d["spearman_rho"] == d["spearman_rho"]]
+    for d in top:
+        print(f"most influential on {d['output']}: {d['input']} (Spearman ρ = {d['spearman_rho']:+.2f})")
+    print(f"tether-viz: wrote {out / 'table.csv'}, statistics.csv, sensitivity.csv and figures", file=sys.stderr)
+    return 0 if ok == len(run.rows) else 1
 
 
 def _view_result(path: str, quiet: bool, prog: str):
@@ -341,8 +382,31 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("study", metavar="STUDY", help="study TOML file (e.g. scenarios/studies/paper.toml)")
     study.add_argument("--out", metavar="DIR", help="output folder (default: recordings/studies/NAME)")
     study.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    study.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed cluster "
+                       "instead of local processes (needs tether_viz[dask])")
     study.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=cmd_study)
+
+    disperse = sub.add_parser("disperse", help="Monte Carlo dispersion over uncertain scenario keys; table, "
+                              "statistics, sensitivity, figures",
+                              description="Run a dispersion: every sample of the dispersion file's distributions "
+                                          "(reproducible from its seed), each with its untethered twin if the file "
+                                          "asks (twins = true), on local processes or a Dask cluster. Each finished "
+                                          "sample is appended to DIR/samples.csv; --resume runs only the missing "
+                                          "ones. Writes table.csv (inputs and outputs per sample, in sample order), "
+                                          "statistics.csv, sensitivity.csv and PNG figures. Exit 1 if a sample "
+                                          "failed (it is in the table with its reason).")
+    disperse.add_argument("dispersion", metavar="DISPERSION", help="dispersion TOML file (e.g. "
+                          "scenarios/dispersions/paper_20km_1mm.toml)")
+    disperse.add_argument("--out", metavar="DIR", help="output folder (default: recordings/dispersions/NAME)")
+    disperse.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
+    disperse.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed cluster "
+                          "instead of local processes (needs tether_viz[dask])")
+    disperse.add_argument("--resume", action="store_true", help="complete an interrupted dispersion in --out: "
+                          "run only the samples not yet in samples.csv")
+    disperse.add_argument("--parquet", action="store_true", help="also write table.parquet (needs pyarrow)")
+    disperse.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    disperse.set_defaults(func=cmd_disperse)
 
     keys = sub.add_parser("keys", help="list every scenario key with its default, unit and allowed values",
                           description="Print the scenario reference: every TOML key, its default and what is "

@@ -163,9 +163,11 @@ def _pct_decrease(new, old):
     return 100.0 * (1.0 - new / old)
 
 
-def run_study(study: Study, out_dir, workers: int | None = None, progress: bool = True) -> list[dict]:
-    """Run every case and its twin in parallel; write table.csv and the figures to out_dir; return the rows."""
-    from tqdm import tqdm
+def run_study(study: Study, out_dir, workers: int | None = None, progress: bool = True,
+              scheduler=None) -> list[dict]:
+    """Run every case and its twin in parallel (local processes, or the Dask cluster at ``scheduler``);
+    write table.csv and the figures to out_dir; return the rows."""
+    from tether_viz.executor import run_tasks
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -173,14 +175,10 @@ def run_study(study: Study, out_dir, workers: int | None = None, progress: bool 
     for i, (values, scenario) in enumerate(study.cases):
         jobs.append((i, "tethered", scenario, study.equivalents))
         jobs.append((i, "untethered", twin(scenario), False))
-    workers = workers or os.cpu_count() or 1
     done = {}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_case, *job) for job in jobs]
-        for fut in tqdm(as_completed(futures), total=len(futures), desc=study.name, disable=not progress,
-                        unit="run"):
-            res = fut.result()
-            done[(res["index"], res["role"])] = res
+    for res in run_tasks(run_case, jobs, workers=workers, scheduler=scheduler, progress=progress,
+                         desc=study.name, unit="run"):
+        done[(res["index"], res["role"])] = res
     rows = []
     for i, (values, scenario) in enumerate(study.cases):
         a, b = done[(i, "tethered")], done[(i, "untethered")]

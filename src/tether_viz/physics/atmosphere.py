@@ -363,6 +363,10 @@ class US1976:
         """Density [kg/m^3], temperature [K] and mean free path [m] at altitude(s) [m]."""
         return us1976(altitude_m)
 
+    def lookup_table(self):
+        """(intercepts, slopes, 1/step, density factor, vacuum) of the interpolation lines, for compiled code."""
+        return _INTERCEPT, _SLOPE, _INV_STEP, 1.0, False
+
 
 @dataclass(frozen=True)
 class Vacuum:
@@ -376,6 +380,10 @@ class Vacuum:
         """Zeros for density [kg/m^3] and temperature [K], ``inf`` mean free path [m]."""
         shape = np.shape(altitude_m)
         return np.zeros(shape), np.zeros(shape), np.full(shape, np.inf)
+
+    def lookup_table(self):
+        """A table that compiled code reads as vacuum (see US1976.lookup_table)."""
+        return _INTERCEPT, _SLOPE, _INV_STEP, 1.0, True
 
 
 _MODELS: dict[str, type[US1976] | type[Vacuum]] = {"us1976": US1976, "none": Vacuum}
@@ -399,6 +407,11 @@ class Scaled:
         """Density [kg/m^3], temperature [K] and mean free path [m] at altitude(s) [m]."""
         rho, t, mfp = self.model.properties(altitude_m)
         return rho * self.factor, t, mfp / self.factor
+
+    def lookup_table(self):
+        """The scaled model's table with the density factor applied (see US1976.lookup_table)."""
+        intercept, slope, inv_step, factor, vacuum = self.model.lookup_table()
+        return intercept, slope, inv_step, factor * self.factor, vacuum
 
 
 def atmosphere_model(name: str, density_scale: float = 1.0) -> US1976 | Vacuum | Scaled:

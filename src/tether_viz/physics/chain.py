@@ -29,6 +29,7 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from scipy.linalg.lapack import dgtsv
 
+from tether_viz.physics import chain_compiled
 from tether_viz.physics.aero import pressure_drag_coefficient
 
 
@@ -84,6 +85,18 @@ class Chain:
             if isinstance(value, np.ndarray):
                 value.flags.writeable = False
             object.__setattr__(self, name, value)
+        # the compiled right-hand side needs the atmosphere as a lookup table; others use the numpy path
+        table = getattr(self.atmosphere, "lookup_table", None)
+        kernel_args = None
+        if table is not None:
+            kernel_args = (np.ascontiguousarray(self.masses, dtype=float), float(self.link_length), float(self.mu),
+                           float(self.earth_radius), float(self.rotation), float(self.capsule_diameter),
+                           float(derived["capsule_area"]),
+                           float("nan") if self.capsule_cd is None else float(self.capsule_cd),
+                           float(self.capsule_cd_scale), float(self.tether_diameter or 1.0),
+                           float(self.skin_friction), np.ascontiguousarray(self.quad_s, dtype=float),
+                           np.ascontiguousarray(self.quad_w, dtype=float), *table())
+        object.__setattr__(self, "kernel_args", kernel_args)
 
 
 def gauss_points(n_points: int) -> tuple[np.ndarray, np.ndarray]:
@@ -229,10 +242,15 @@ def _solve(chain: Chain, y: np.ndarray):
     return qdd, tension, force, acc, z, w, u, drag_c, rho_c, kn_c, cd_c, speed_c, link1_share
 
 
+def _pairs(c) -> np.ndarray:
+    """Complex numbers (n,) or a scalar as (x, y) pairs, (n, 2) or (2,)."""
+    return np.ascontiguousarray(c, dtype=complex).view(np.float64).reshape(np.shape(c) + (2,))
+
+
 def evaluate(chain: Chain, y: np.ndarray) -> Forces:
     """Solve the equations of motion at state ``y = [q, q̇]`` in O(N); see the module docstring."""
     qdd, tension, force, acc, z, w, u, drag_c, rho_c, kn_c, cd_c, speed_c, link1_share = _solve(chain, y)
-    pair = lambda c: np.stack([np.real(c), np.imag(c)], -1)  # noqa: E731
+    pair = _pairs
     # eq. (B2): everything the tether applies to the capsule: link 1's tension and its drag share
     tether_force = pair(tension[0] * u[0] + link1_share) if chain.links else np.zeros(2)
     return Forces(pair(z), pair(w), qdd, tension, pair(acc), pair(drag_c), tether_force,
@@ -240,7 +258,17 @@ def evaluate(chain: Chain, y: np.ndarray) -> Forces:
 
 
 def derivatives(t: float, y: np.ndarray, chain: Chain) -> np.ndarray:
-    """Right-hand side ``ẏ = [q̇, q̈]`` of the first-order system (for scipy's integrators)."""
+    """Right-hand side ``ẏ = [q̇, q̈]`` of the first-order system (for scipy's integrators).
+
+    Compiled (``chain_compiled``) when the atmosphere has a lookup table, else the numpy reference.
+    """
+    if chain.kernel_args is not None:
+        return chain_compiled.derivatives(y, *chain.kernel_args)
+    return reference_derivatives(t, y, chain)
+
+
+def reference_derivatives(t: float, y: np.ndarray, chain: Chain) -> np.ndarray:
+    """The numpy form of ``derivatives`` (the reference the compiled one is tested against)."""
     n2 = chain.links + 2
     out = np.empty_like(y)
     out[:n2] = y[n2:]

@@ -1,0 +1,96 @@
+"""Dispersion throughput: samples per second, local processes vs a Dask LocalCluster, and the per-task overhead.
+
+A short reentry (release state given at 120 km, 7.6 km/s, -1.5 deg; to 60 km; 5 s output step) with
+the density scale, C_D scale and flight path angle dispersed, for the untethered capsule (N = 0) and
+N = 4. Prints, per backend: wall time, samples/s, speed-up over one in-process worker and parallel
+efficiency; then the overhead per task from a task that does nothing.
+
+    python benchmarks/bench_dispersion.py                 # 16 samples (N = 0: 64)
+    python benchmarks/bench_dispersion.py --samples 8
+"""
+
+import argparse
+import operator
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from tether_viz import dispersion as dp
+from tether_viz.executor import run_tasks
+
+BASE = """
+name = "bench"
+[tether]
+length_km = 20.0
+diameter_mm = 1.0
+links = {links}
+[release]
+altitude_km = 120.0
+speed_m_s = 7600.0
+flight_path_angle_deg = -1.5
+[run]
+end_altitude_km = 60.0
+output_step_s = 5.0
+"""
+DISP = """
+base = "base.toml"
+samples = {samples}
+seed = 1
+[inputs]
+"atmosphere.density_scale" = {{ distribution = "truncated_normal", mean = 1.0, std = 0.15, low = 0.5, high = 1.5 }}
+"capsule.drag_scale" = {{ distribution = "normal", mean = 1.0, std = 0.05 }}
+"release.flight_path_angle_deg" = {{ distribution = "uniform", low = -2.0, high = -1.0 }}
+"""
+
+
+def dispersion(tmp: Path, links: int, samples: int):
+    (tmp / "base.toml").write_text(BASE.format(links=links))
+    (tmp / "d.toml").write_text(DISP.format(samples=samples))
+    return dp.load_dispersion(tmp / "d.toml")
+
+
+def timed(disp, out, **kw):
+    t = time.perf_counter()
+    dp.run_dispersion(disp, out, progress=False, figures=False, **kw)
+    return time.perf_counter() - t
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=16, help="samples for N = 4 (N = 0 runs 4x as many)")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    from dask.distributed import LocalCluster
+
+    print(f"cores: {os.cpu_count()}, load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=40) as cluster, tempfile.TemporaryDirectory() as tmpdir:
+        tmp = Path(tmpdir)
+        addr = cluster.scheduler_address
+        print(f"{'case':<6} {'backend':<28} {'samples':>7} {'wall s':>8} {'samples/s':>10} {'speed-up':>9} "
+              f"{'efficiency':>10}")
+        for links, n in ((0, 4 * args.samples), (4, args.samples)):
+            disp = dispersion(tmp, links, n)
+            serial = None
+            for name, kw in (("in-process, 1 worker", {"workers": 1}),
+                             (f"local processes, {args.workers}", {"workers": args.workers}),
+                             (f"Dask LocalCluster, {args.workers} workers", {"scheduler": addr})):
+                wall = timed(disp, tmp / f"{links}-{name}", **kw)
+                serial = serial or wall
+                print(f"N = {links:<2} {name:<28} {n:>7} {wall:>8.2f} {n / wall:>10.2f} {serial / wall:>9.2f} "
+                      f"{serial / wall / (1 if 'in-process' in name else args.workers):>10.0%}")
+        n = 400
+        tasks = [(i, 1) for i in range(n)]
+        for name, kw in (("local processes", {"workers": args.workers}), ("Dask LocalCluster", {"scheduler": addr})):
+            run_tasks(operator.mul, tasks[:20], progress=False, **kw)  # warm up
+            t = time.perf_counter()
+            run_tasks(operator.mul, tasks, progress=False, **kw)
+            wall = time.perf_counter() - t
+            print(f"overhead per task, {name:<18}: {wall / n * 1e3:7.3f} ms  ({n} empty tasks in {wall:.2f} s, "
+                  f"includes starting the pool)" if "local" in name else
+                  f"overhead per task, {name:<18}: {wall / n * 1e3:7.3f} ms  ({n} empty tasks in {wall:.2f} s)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,634 @@
+"""Dispersion analysis: Monte Carlo over uncertain scenario keys, the landing footprint, statistics.
+
+A dispersion file (TOML) names a base scenario, the number of samples, a seed and a distribution for
+any numeric scenario key::
+
+    base = "../paper_20km_1mm.toml"      # relative to the dispersion file
+    samples = 200
+    seed = 20240611
+    twins = true                         # also run each sample's untethered twin (tether.links = 0)
+    [inputs]
+    "atmosphere.density_scale" = { distribution = "truncated_normal", mean = 1.0, std = 0.15, low = 0.5, high = 1.5 }
+    "release.cut_angle_deg"    = { distribution = "normal", mean = 0.0, std = 1.0 }
+    "release.swing_start_deg"  = { distribution = "uniform", low = 40.0, high = 50.0 }
+
+Sample k's inputs come from its own generator, ``SeedSequence(seed).spawn(samples)[k]`` (one further
+child stream per input key), so they never depend on the executor, the order in which samples finish,
+a resume, the order of the keys in the file or the number of samples.
+
+Each finished sample is appended (and flushed) to ``DIR/samples.csv`` as it arrives; ``--resume``
+reads it back and runs only the missing sample ids. The final table ``DIR/table.csv`` is in sample
+order; ``statistics.csv`` (mean, standard deviation, their confidence intervals, percentiles),
+``sensitivity.csv`` (Spearman rank correlation of each input with each output) and figures follow.
+"""
+
+import csv
+import json
+import math
+import tomllib
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tether_viz.scenario import SCHEMA, Scenario, ScenarioError, all_keys, load_scenario
+
+DISPERSION_KEYS = {"base", "name", "description", "samples", "seed", "twins", "inputs"}
+DISTRIBUTIONS = {
+    "normal": ("mean", "std"),
+    "uniform": ("low", "high"),
+    "truncated_normal": ("mean", "std", "low", "high"),
+}
+OUTPUTS = ("peak_heat_flux_W_m2", "peak_surface_temperature_K", "beta_equiv_kg_m2", "flight_time_s",
+           "downrange_km", "end_longitude_deg", "release_longitude_deg", "release_altitude_km",
+           "release_speed_m_s", "release_flight_path_angle_deg", "min_tether_safety_factor", "stop_reason")
+TWIN_OUTPUTS = ("peak_heat_flux_W_m2", "peak_surface_temperature_K", "beta_equiv_kg_m2", "flight_time_s",
+                "downrange_km", "end_longitude_deg", "stop_reason")
+TEXT_COLUMNS = {"status", "stop_reason", "untethered_stop_reason"}
+STAT_OUTPUTS = ("peak_heat_flux_W_m2", "peak_surface_temperature_K", "beta_equiv_kg_m2", "flight_time_s",
+                "downrange_km", "end_longitude_deg")
+"""The outputs summarised in statistics.csv, ranked in sensitivity.csv and plotted (with their twins')."""
+
+
+class DispersionError(ValueError):
+    """An invalid dispersion file or an output folder that does not fit it."""
+
+
+# ----------------------------------------------------------------------------------------- the file
+
+
+@dataclass(frozen=True)
+class Input:
+    """One uncertain scenario key and its distribution."""
+
+    key: str
+    distribution: str
+    params: tuple  # ((name, value), ...) in DISTRIBUTIONS order
+    integer: bool = False
+
+    def p(self, name):
+        return dict(self.params)[name]
+
+    def draw(self, rng: np.random.Generator):
+        d = dict(self.params)
+        if self.distribution == "normal":
+            x = d["mean"] + d["std"] * rng.standard_normal()
+        elif self.distribution == "uniform":
+            x = d["low"] + (d["high"] - d["low"]) * rng.random()
+        else:
+            u = rng.random()
+            if d["std"] == 0:
+                x = min(max(d["mean"], d["low"]), d["high"])
+            else:
+                from scipy.stats import truncnorm
+
+                a, b = (d["low"] - d["mean"]) / d["std"], (d["high"] - d["mean"]) / d["std"]
+                x = float(truncnorm.ppf(u, a, b, loc=d["mean"], scale=d["std"]))
+                x = min(max(x, d["low"]), d["high"])
+        return int(round(x)) if self.integer else float(x)
+
+    def describe(self) -> str:
+        return f"{self.distribution}(" + ", ".join(f"{k}={v:g}" for k, v in self.params) + ")"
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """A validated dispersion: the base scenario, the uncertain inputs, the sample count and seed."""
+
+    name: str
+    description: str
+    base: Scenario
+    samples: int
+    seed: int
+    twins: bool
+    inputs: tuple  # (Input, ...)
+    source: str
+
+    @property
+    def input_keys(self) -> list[str]:
+        return [i.key for i in self.inputs]
+
+    def columns(self) -> list[str]:
+        cols = ["sample", "status", *self.input_keys, *OUTPUTS]
+        if self.twins:
+            cols += [f"untethered_{k}" for k in TWIN_OUTPUTS]
+        return cols
+
+    def values(self, k: int) -> dict:
+        """The inputs of sample k (0-based)."""
+        return sample_values(self.inputs, self.seed, self.samples, [k])[0]
+
+    def all_values(self) -> list[dict]:
+        return sample_values(self.inputs, self.seed, self.samples, range(self.samples))
+
+    def fingerprint(self) -> dict:
+        """What must match for a resume to continue the same dispersion (the sample count may grow)."""
+        return {"seed": self.seed, "twins": self.twins, "base": self.base.document(),
+                "inputs": [[i.key, i.distribution, [list(p) for p in i.params]] for i in self.inputs]}
+
+
+def sample_values(inputs, seed: int, samples: int, ks) -> list[dict]:
+    """The inputs of samples ks: sample k draws from ``SeedSequence(seed).spawn(samples)[k]``.
+
+    Each input key gets its own child stream of that sequence (keyed by a CRC of its name), so adding,
+    removing or reordering keys leaves the other keys' values unchanged.
+    """
+    children = np.random.SeedSequence(seed).spawn(samples)
+    out = []
+    for k in ks:
+        child = children[k]
+        values = {}
+        for inp in inputs:
+            ss = np.random.SeedSequence(child.entropy, spawn_key=(*child.spawn_key, zlib.crc32(inp.key.encode())))
+            values[inp.key] = inp.draw(np.random.default_rng(ss))
+        out.append(values)
+    return out
+
+
+def _flatten_inputs(prefix: str, doc: dict, path: str) -> dict:
+    out = {}
+    for k, v in doc.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if not isinstance(v, dict):
+            raise DispersionError(f"{path}: [inputs] {key}: must be a table like {{ distribution = \"normal\", "
+                                  f"mean = 1.0, std = 0.1 }}, got {v!r}")
+        if "distribution" in v:
+            out[key] = v
+        else:
+            out.update(_flatten_inputs(key, v, path))
+    return out
+
+
+def _number(path, where, name, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise DispersionError(f"{path}: {where}: {name} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def parse_input(path: str, key: str, spec: dict) -> Input:
+    where = f"[inputs] {key}"
+    known = set(all_keys())
+    if key not in known:
+        raise DispersionError(f"{path}: {where}: is not a scenario key; known keys: {', '.join(sorted(known))}")
+    table, _, name = key.rpartition(".")
+    kind = SCHEMA[table][name].kind
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    if not ({int, float} & set(kinds)):
+        raise DispersionError(f"{path}: {where}: is not a numeric key, cannot be dispersed")
+    dist = spec.get("distribution")
+    if dist not in DISTRIBUTIONS:
+        raise DispersionError(f"{path}: {where}: distribution must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
+    need = DISTRIBUTIONS[dist]
+    extra = set(spec) - {"distribution", *need}
+    if extra:
+        raise DispersionError(f"{path}: {where}: unknown parameter {sorted(extra)[0]!r} for {dist}; "
+                              f"give {', '.join(need)}")
+    missing = [n for n in need if n not in spec]
+    if missing:
+        raise DispersionError(f"{path}: {where}: {dist} needs {', '.join(need)}; missing {', '.join(missing)}")
+    params = {n: _number(path, where, n, spec[n]) for n in need}
+    if "std" in params and params["std"] < 0:
+        raise DispersionError(f"{path}: {where}: std must be >= 0, got {params['std']}")
+    if "low" in params and params["low"] > params["high"]:
+        raise DispersionError(f"{path}: {where}: low ({params['low']}) must not exceed high ({params['high']})")
+    if dist == "truncated_normal" and params["std"] > 0 and params["low"] == params["high"]:
+        raise DispersionError(f"{path}: {where}: low and high are equal; the interval is empty")
+    return Input(key, dist, tuple((n, params[n]) for n in need), integer=(int in kinds and float not in kinds))
+
+
+def load_dispersion(path) -> Dispersion:
+    """Read and validate a dispersion file (the base scenario and every input's distribution)."""
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DispersionError(f"{path}: no such dispersion file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise DispersionError(f"{path}: is not valid TOML ({err})") from None
+    unknown = set(doc) - DISPERSION_KEYS
+    if unknown:
+        raise DispersionError(f"{path}: {sorted(unknown)[0]}: unknown key; allowed: {', '.join(sorted(DISPERSION_KEYS))}")
+    if not isinstance(doc.get("base"), str):
+        raise DispersionError(f"{path}: base: missing; must name the base scenario file (relative to this file)")
+    base = load_scenario(path.parent / doc["base"])
+    samples, seed = doc.get("samples"), doc.get("seed")
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise DispersionError(f"{path}: samples: must be a positive integer, got {samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise DispersionError(f"{path}: seed: must be a non-negative integer (it makes the run reproducible), "
+                              f"got {seed!r}")
+    twins = doc.get("twins", False)
+    if not isinstance(twins, bool):
+        raise DispersionError(f"{path}: twins: must be true or false, got {twins!r}")
+    specs = _flatten_inputs("", doc.get("inputs", {}), str(path))
+    if not specs:
+        raise DispersionError(f"{path}: inputs: is empty; give at least one key, e.g. "
+                              '"atmosphere.density_scale" = { distribution = "normal", mean = 1.0, std = 0.1 }')
+    inputs = tuple(parse_input(str(path), k, v) for k, v in specs.items())
+    return Dispersion(doc.get("name", path.stem), doc.get("description", ""), base, samples, seed, twins, inputs,
+                      str(path))
+
+
+# ---------------------------------------------------------------------------------- the footprint
+
+
+def wrap_deg(angle_deg):
+    """Wrap degrees to [-180, 180)."""
+    return (np.asarray(angle_deg, float) + 180.0) % 360.0 - 180.0
+
+
+def earth_fixed_longitude_deg(r, earth_angle):
+    """Longitude (deg, [-180, 180)) in the Earth-fixed frame of inertial position(s) r (..., 2) when the
+    Earth has turned by earth_angle (rad): atan2(y, x) − earth_angle."""
+    r = np.asarray(r, float)
+    return wrap_deg(np.degrees(np.arctan2(r[..., 1], r[..., 0]) - np.asarray(earth_angle, float)))
+
+
+def downrange_km(r, earth_angle, earth_radius_m) -> float:
+    """Ground distance (km, along the equator of the rotating Earth) from the first to the last position
+    of the track r (n, 2) with Earth rotation angles earth_angle (n,): |Δ unwrapped longitude| × R."""
+    r = np.asarray(r, float)
+    lon = np.unwrap(np.arctan2(r[:, 1], r[:, 0]) - np.asarray(earth_angle, float))
+    return float(abs(lon[-1] - lon[0]) * earth_radius_m / 1e3)
+
+
+def footprint(result, earth_radius_m) -> dict:
+    """Release and end longitudes (Earth-fixed, deg) and the downrange (km) of the capsule after release."""
+    phase = np.asarray(result.phase)
+    m = phase == "reentry"
+    if not m.any():
+        return {"release_longitude_deg": None, "end_longitude_deg": None, "downrange_km": None}
+    r = np.asarray(result.nodes_r)[m, 0, :]
+    angle = np.asarray(result.earth_angle)[m]
+    return {"release_longitude_deg": float(earth_fixed_longitude_deg(r[0], angle[0])),
+            "end_longitude_deg": float(earth_fixed_longitude_deg(r[-1], angle[-1])),
+            "downrange_km": downrange_km(r, angle, earth_radius_m)}
+
+
+def _plain(v):
+    if hasattr(v, "item"):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _outputs(scenario: Scenario) -> dict:
+    from tether_viz.simulate import simulate
+
+    result = simulate(scenario)
+    s = dict(result.summary)
+    out = {k: _plain(s.get(k)) for k in OUTPUTS if k in s}
+    out.update(footprint(result, scenario.earth_radius))
+    if s.get("stop_reason") != "end altitude":  # no landing point: the run ended elsewhere
+        out["end_longitude_deg"] = out["downrange_km"] = None
+    return out
+
+
+def run_sample(index: int, base: Scenario, values: dict, twins: bool = False) -> dict:
+    """Run sample ``index`` (base with ``values``) and, if asked, its untethered twin; never raises."""
+    row = {"sample": index, "status": "ok", **values}
+    try:
+        scenario = base.with_values(values)
+        row.update(_outputs(scenario))
+    except Exception as err:  # a failing sample is recorded with its reason; the others go on
+        row["status"] = f"failed: {type(err).__name__}: {err}"
+        return row
+    if twins:
+        try:
+            out = _outputs(scenario.with_values({"tether.links": 0}))
+            row.update({f"untethered_{k}": out.get(k) for k in TWIN_OUTPUTS})
+        except Exception as err:
+            row["status"] = f"failed (untethered twin): {type(err).__name__}: {err}"
+    return row
+
+
+# ------------------------------------------------------------------------------------------- tables
+
+
+def _cell(v):
+    v = _plain(v)
+    return "" if v is None else v
+
+
+class SampleLog:
+    """``samples.csv``: one row per finished sample, appended and flushed as each arrives."""
+
+    def __init__(self, path, columns):
+        self.path, self.columns = Path(path), list(columns)
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self.f = open(self.path, "a", newline="", encoding="utf-8")
+        self.w = csv.DictWriter(self.f, fieldnames=self.columns, extrasaction="ignore")
+        if new:
+            self.w.writeheader()
+            self.f.flush()
+
+    def append(self, row: dict):
+        self.w.writerow({k: _cell(row.get(k)) for k in self.columns})
+        self.f.flush()
+
+    def close(self):
+        self.f.close()
+
+
+def read_samples(path, columns=None) -> dict:
+    """The finished samples in ``samples.csv``: {sample id: row of strings}. A last line cut short (a run
+    killed while writing it) is dropped from the file; a header unlike ``columns`` is an error."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    raw = path.read_bytes()
+    if raw and not raw.endswith(b"\n"):
+        raw = raw[: raw.rfind(b"\n") + 1]
+        path.write_bytes(raw)
+    rows = list(csv.reader(raw.decode("utf-8").splitlines()))
+    if not rows:
+        return {}
+    header = rows[0]
+    if columns is not None and header != list(columns):
+        raise DispersionError(f"{path}: its columns do not match this dispersion's (another dispersion's output?)")
+    out = {}
+    for line in rows[1:]:
+        if len(line) != len(header):
+            continue
+        row = dict(zip(header, line))
+        out[int(row["sample"])] = row
+    return out
+
+
+def typed(row: dict) -> dict:
+    """A row of strings (from CSV) with numbers as float (sample as int) and empty cells as None."""
+    out = {}
+    for k, v in row.items():
+        if k == "sample":
+            out[k] = int(v)
+        elif k in TEXT_COLUMNS:
+            out[k] = v
+        elif v == "":
+            out[k] = None
+        else:
+            try:
+                out[k] = float(v)
+            except ValueError:
+                out[k] = v
+    return out
+
+
+def write_csv(rows: list[dict], columns, path):
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(columns))
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: _cell(row.get(k)) for k in columns})
+
+
+def write_parquet(rows: list[dict], columns, path):
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise DispersionError("writing Parquet needs pyarrow: pip install pyarrow") from None
+    data = {}
+    for k in columns:
+        vals = [row.get(k) for row in rows]
+        if k == "sample":
+            data[k] = pa.array(vals, pa.int64())
+        elif k in TEXT_COLUMNS:
+            data[k] = pa.array(vals, pa.string())
+        elif all(v is None or isinstance(v, (int, float)) for v in vals):
+            data[k] = pa.array(vals, pa.float64())
+        else:
+            data[k] = pa.array([None if v is None else str(v) for v in vals], pa.string())
+    pq.write_table(pa.table(data), path)
+
+
+# ----------------------------------------------------------------------------------------- statistics
+
+
+def summary_statistics(values, confidence: float = 0.95) -> dict:
+    """n, mean, standard deviation with their confidence intervals (Student t; χ²), min, percentiles, max."""
+    from scipy import stats
+
+    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
+    n = len(x)
+    nan = float("nan")
+    out = {"n": n, "mean": nan, "mean_ci_low": nan, "mean_ci_high": nan, "std": nan, "std_ci_low": nan,
+           "std_ci_high": nan, "min": nan, "p05": nan, "median": nan, "p95": nan, "max": nan}
+    if n == 0:
+        return out
+    x0 = x[0]
+    d = x - x0  # deviations from a sample: a constant sample has exactly zero spread
+    mean = float(x0 + np.mean(d))
+    out.update(mean=mean, min=float(x.min()), max=float(x.max()), median=float(np.median(x)),
+               p05=float(np.percentile(x, 5)), p95=float(np.percentile(x, 95)))
+    if n >= 2:
+        std = float(np.std(d, ddof=1))
+        half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * std / math.sqrt(n)
+        alpha = 1.0 - confidence
+        out.update(std=std, mean_ci_low=mean - half, mean_ci_high=mean + half,
+                   std_ci_low=std * math.sqrt((n - 1) / stats.chi2.ppf(1 - alpha / 2, n - 1)),
+                   std_ci_high=std * math.sqrt((n - 1) / stats.chi2.ppf(alpha / 2, n - 1)))
+    return out
+
+
+def spearman(x, y) -> tuple[float, float]:
+    """Spearman rank correlation and its p-value over the pairs where both are numbers; NaN if undefined
+    (fewer than 3 pairs or a constant variable)."""
+    from scipy import stats
+
+    pairs = [(a, b) for a, b in zip(x, y) if a is not None and b is not None and math.isfinite(a) and math.isfinite(b)]
+    if len(pairs) < 3:
+        return float("nan"), float("nan")
+    a, b = np.array(pairs, float).T
+    if np.ptp(a) == 0 or np.ptp(b) == 0:
+        return float("nan"), float("nan")
+    res = stats.spearmanr(a, b)
+    return float(res.statistic), float(res.pvalue)
+
+
+def sensitivity(rows: list[dict], inputs, outputs) -> list[dict]:
+    """For each output, the inputs ranked by |Spearman ρ| (rank 1: the strongest); undefined ρ last."""
+    out = []
+    for o in outputs:
+        ranked = []
+        for i in inputs:
+            rho, p = spearman([r.get(i) for r in rows], [r.get(o) for r in rows])
+            ranked.append({"output": o, "input": i, "spearman_rho": rho, "p_value": p})
+        ranked.sort(key=lambda d: (math.isnan(d["spearman_rho"]), -abs(d["spearman_rho"])
+                                   if not math.isnan(d["spearman_rho"]) else 0.0))
+        for rank, d in enumerate(ranked, 1):
+            out.append({**d, "rank": rank})
+    return out
+
+
+def stat_outputs(disp: Dispersion) -> list[str]:
+    outs = list(STAT_OUTPUTS)
+    if disp.twins:
+        outs += [f"untethered_{k}" for k in STAT_OUTPUTS]
+    return outs
+
+
+def statistics_table(rows: list[dict], outputs, confidence=0.95) -> list[dict]:
+    ok = [r for r in rows if r.get("status") == "ok"]
+    return [{"output": o, **summary_statistics([r.get(o) for r in ok], confidence)} for o in outputs]
+
+
+# ----------------------------------------------------------------------------------------------- run
+
+
+@dataclass
+class DispersionRun:
+    rows: list  # typed rows in sample order
+    statistics: list
+    sensitivity: list
+    ran: int  # samples run now (the others were already in samples.csv)
+    out_dir: Path
+
+
+def run_dispersion(disp: Dispersion, out_dir, workers: int | None = None, scheduler=None, progress: bool = True,
+                   resume: bool = False, parquet: bool = False, figures: bool = True, task=run_sample) -> DispersionRun:
+    """Run the samples not yet in ``out_dir/samples.csv`` (all of them unless resuming), then write
+    table.csv (and table.parquet), statistics.csv, sensitivity.csv and the figures."""
+    from tether_viz.executor import run_tasks
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    log_path, meta_path = out_dir / "samples.csv", out_dir / "dispersion.json"
+    columns = disp.columns()
+    meta = {"name": disp.name, "samples": disp.samples, **disp.fingerprint(), "columns": columns}
+    if log_path.exists() and not resume:
+        n_done = len(read_samples(log_path))
+        if n_done:
+            raise DispersionError(f"{log_path} already holds {n_done} finished samples; pass --resume to complete "
+                                  "the dispersion, or choose another --out (or delete the folder) to start afresh")
+    if resume and meta_path.exists():
+        old = json.loads(meta_path.read_text(encoding="utf-8"))
+        for k in ("seed", "twins", "base", "inputs", "columns"):
+            if old.get(k) != json.loads(json.dumps(meta[k])):
+                raise DispersionError(f"{out_dir}: cannot resume: the dispersion's {k} differs from the one that "
+                                      "wrote this folder")
+    if not resume or not log_path.exists():
+        log_path.unlink(missing_ok=True)
+    meta_path.write_text(json.dumps(meta, indent=1, default=str), encoding="utf-8")
+    done = read_samples(log_path, columns)
+    todo = [k for k in range(disp.samples) if k not in done]
+    values = sample_values(disp.inputs, disp.seed, disp.samples, todo)
+    tasks = [(k, disp.base, v, disp.twins) for k, v in zip(todo, values)]
+    log = SampleLog(log_path, columns)
+    try:
+        run_tasks(task, tasks, workers=workers, scheduler=scheduler, progress=progress,
+                  on_result=lambda i, row: log.append(row), desc=disp.name, unit="sample")
+    finally:
+        log.close()
+    return finish(disp, out_dir, parquet=parquet, figures=figures, ran=len(tasks))
+
+
+def finish(disp: Dispersion, out_dir, parquet=False, figures=True, ran=0) -> DispersionRun:
+    """Write the final table, statistics, sensitivity and figures from samples.csv."""
+    out_dir = Path(out_dir)
+    columns = disp.columns()
+    done = read_samples(out_dir / "samples.csv", columns)
+    raw = [done[k] for k in sorted(done) if k < disp.samples]
+    with open(out_dir / "table.csv", "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=columns)
+        w.writeheader()
+        w.writerows(raw)
+    rows = [typed(r) for r in raw]
+    if parquet:
+        write_parquet(rows, columns, out_dir / "table.parquet")
+    outs = stat_outputs(disp)
+    stats = statistics_table(rows, outs)
+    write_csv(stats, list(stats[0]), out_dir / "statistics.csv")
+    ok = [r for r in rows if r.get("status") == "ok"]
+    sens = sensitivity(ok, disp.input_keys, outs)
+    if sens:
+        write_csv(sens, ["output", "rank", "input", "spearman_rho", "p_value"], out_dir / "sensitivity.csv")
+    if figures and ok:
+        figures_(disp, rows, sens, out_dir)
+    return DispersionRun(rows, stats, sens, ran, out_dir)
+
+
+# -------------------------------------------------------------------------------------------- figures
+
+LABELS = {
+    "peak_heat_flux_W_m2": ("peak heat flux (MW/m²)", 1e-6),
+    "peak_surface_temperature_K": ("peak surface temperature (K)", 1.0),
+    "beta_equiv_kg_m2": ("β_equiv (kg/m²)", 1.0),
+    "flight_time_s": ("flight time from release (s)", 1.0),
+    "downrange_km": ("downrange at end altitude (km)", 1.0),
+    "end_longitude_deg": ("longitude at end altitude (deg)", 1.0),
+}
+
+
+def figures_(disp: Dispersion, rows, sens, out_dir: Path):
+    """histograms.png, footprint.png and sensitivity.png."""
+    from tether_viz.plots import _plt
+
+    plt = _plt()
+    ok = [r for r in rows if r.get("status") == "ok"]
+
+    def col(key):
+        return np.array([r[key] for r in ok if r.get(key) is not None], float)
+
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7))
+    for ax, key in zip(axes.flat, STAT_OUTPUTS):
+        label, scale = LABELS[key]
+        for prefix, name, alpha in (("", "tethered", 0.7), ("untethered_", "untethered twin", 0.5)):
+            if prefix and not disp.twins:
+                continue
+            x = col(prefix + key) * scale
+            if len(x):
+                ax.hist(x, bins=min(30, max(5, len(x) // 5)), alpha=alpha, label=name)
+        ax.set_xlabel(label)
+        ax.set_ylabel("samples")
+        ax.grid(alpha=0.3)
+        if disp.twins:
+            ax.legend(fontsize=8)
+    fig.suptitle(f"{disp.name}: {len(ok)} of {len(rows)} samples ok")
+    fig.tight_layout()
+    fig.savefig(out_dir / "histograms.png", dpi=110)
+    plt.close(fig)
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for prefix, name, marker in (("", "tethered", "o"), ("untethered_", "untethered twin", "x")):
+        if prefix and not disp.twins:
+            continue
+        pts = [(r[prefix + "end_longitude_deg"], r[prefix + "downrange_km"], r[prefix + "peak_heat_flux_W_m2"])
+               for r in ok if r.get(prefix + "end_longitude_deg") is not None]
+        if not pts:
+            continue
+        lon, dr, q = np.array(pts, float).T
+        ax1.scatter(lon, np.zeros_like(lon) + (0.0 if not prefix else 1.0), marker=marker, alpha=0.6, label=name)
+        ax2.scatter(dr, q * 1e-6, marker=marker, alpha=0.6, label=name)
+        for x in (np.percentile(lon, 5), np.percentile(lon, 95)):
+            ax1.axvline(x, ls=":", color="C1" if prefix else "C0")
+    ax1.set_yticks([0, 1] if disp.twins else [0], ["tethered", "untethered"] if disp.twins else ["tethered"])
+    ax1.set_xlabel("longitude at end altitude, Earth-fixed (deg); dotted: 5th and 95th percentiles")
+    ax1.set_title("landing footprint spread")
+    ax2.set_xlabel("downrange from release (km)")
+    ax2.set_ylabel("peak heat flux (MW/m²)")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "footprint.png", dpi=110)
+    plt.close(fig)
+
+    keys = disp.input_keys
+    shown = [o for o in STAT_OUTPUTS]
+    fig, axes = plt.subplots(1, len(shown), figsize=(3.2 * len(shown), 0.5 * len(keys) + 2.0), sharey=True,
+                             squeeze=False)
+    by = {(d["output"], d["input"]): d["spearman_rho"] for d in sens}
+    for ax, o in zip(axes.flat, shown):
+        rho = np.array([by.get((o, k), np.nan) for k in keys], float)
+        ax.barh(range(len(keys)), np.nan_to_num(rho), color=["C3" if v < 0 else "C0" for v in np.nan_to_num(rho)])
+        ax.set_yticks(range(len(keys)), keys, fontsize=8)
+        ax.set_xlim(-1, 1)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_title(LABELS[o][0], fontsize=8)
+        ax.set_xlabel("Spearman ρ")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_dir / "sensitivity.png", dpi=110)
+    plt.close(fig)

@@ -1,0 +1,110 @@
+"""One executor for parameter studies and dispersions: local processes, or a Dask distributed cluster.
+
+``run_tasks(fn, tasks)`` calls ``fn(*task)`` for every task and returns the results in task order.
+``on_result(i, result)`` is called in this process as each task finishes (in completion order), so a
+caller can write results incrementally. Backends:
+
+- local (default): a ``ProcessPoolExecutor`` with ``workers`` processes (default: all cores);
+  ``workers=1`` runs the tasks one after the other in this process (no pickling, easy to debug);
+- Dask: ``scheduler="tcp://HOST:PORT"`` (or a ``dask.distributed.Client``) submits the tasks to
+  that cluster with ``client.map`` and collects them with ``as_completed``. Dask is imported only
+  then (``pip install "tether_viz[dask]"``). ``fn`` must be importable on the workers (a module-level
+  function of an installed package) and the tasks picklable.
+
+An exception raised by ``fn`` (or a Ctrl+C here) cancels the tasks not yet started and propagates;
+results already handed to ``on_result`` stay handed.
+"""
+
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+
+CONNECT_TIMEOUT = "10s"
+"""How long to try reaching a Dask scheduler before giving up."""
+
+
+class ExecutorError(RuntimeError):
+    """The executor could not be set up (e.g. Dask missing or the scheduler unreachable)."""
+
+
+def default_workers() -> int:
+    return os.cpu_count() or 1
+
+
+def run_tasks(fn, tasks, workers: int | None = None, scheduler=None, progress: bool = True, on_result=None,
+              desc: str | None = None, unit: str = "task") -> list:
+    """Run ``fn(*task)`` for each task (locally or on a Dask cluster); return the results in task order."""
+    from tqdm import tqdm
+
+    tasks = [tuple(t) for t in tasks]
+    results = [None] * len(tasks)
+    if not tasks:
+        return results
+    bar = tqdm(total=len(tasks), desc=desc, disable=not progress, unit=unit, file=sys.stderr)
+
+    def done(i, res):
+        results[i] = res
+        if on_result is not None:
+            on_result(i, res)
+        bar.update(1)
+
+    try:
+        if scheduler is not None:
+            _run_dask(fn, tasks, scheduler, done)
+        elif (workers or default_workers()) <= 1:
+            for i, task in enumerate(tasks):
+                done(i, fn(*task))
+        else:
+            _run_local(fn, tasks, workers or default_workers(), done)
+    finally:
+        bar.close()
+    return results
+
+
+def _run_local(fn, tasks, workers, done):
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)))
+    try:
+        futures = {pool.submit(fn, *task): i for i, task in enumerate(tasks)}
+        for fut in as_completed(futures):
+            done(futures.pop(fut), fut.result())
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def dask_client(scheduler):
+    """A ``dask.distributed.Client`` for a scheduler address (or the Client given); (client, owned)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ExecutorError('--scheduler needs Dask: pip install "dask[distributed]" (or tether_viz[dask])') from None
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT), True
+    except (OSError, TimeoutError) as err:
+        raise ExecutorError(f"cannot reach the Dask scheduler at {scheduler}: {err}") from None
+
+
+def _run_dask(fn, tasks, scheduler, done):
+    from dask.distributed import as_completed as dask_completed
+
+    client, owned = dask_client(scheduler)
+    futures = []
+    try:
+        # pure=False: every task runs (two equal tasks are still two samples), keys never collide
+        futures = client.map(fn, *zip(*tasks), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in dask_completed(futures):
+            done(index[fut.key], fut.result())
+    except BaseException:
+        try:
+            client.cancel(futures)
+        except Exception:
+            pass
+        raise
+    finally:
+        if owned:
+            client.close()

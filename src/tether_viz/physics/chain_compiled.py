@@ -1,0 +1,134 @@
+"""The chain's right-hand side compiled with numba: the same equations as ``chain._solve``, in one pass.
+
+``chain.derivatives`` uses this when the chain's atmosphere offers a lookup table (US 1976, scaled or
+not, and vacuum); ``tests/test_chain_compiled.py`` holds it equal to the numpy reference to round-off.
+The numpy form stays the reference (it is what the sympy cross-check tests) and serves any other
+atmosphere. The loops here run in compiled code; the tension system is solved by the Thomas algorithm,
+stable without pivoting because the matrix is diagonally dominant (|u_k·u_{k+1}| / m_k < 1/m_k).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from tether_viz.physics.aero import _CD_HALF_SPAN, _CD_MIDDLE, _OFFSET, _SLOPE
+
+
+@njit(cache=True, inline="always")
+def _atmosphere(altitude, intercept, slope, inv_step, scale, vacuum):
+    """(density, mean free path) from the US 1976 interpolation lines; see atmosphere.us1976."""
+    if vacuum:
+        return 0.0, math.inf
+    u = max(altitude * inv_step, 0.0)
+    i = min(int(u), intercept.shape[1] - 1)
+    rho = math.exp(intercept[0, i] + slope[0, i] * u) * scale
+    mfp = math.exp(intercept[1, i] + slope[1, i] * u) / scale
+    return rho, mfp
+
+
+@njit(cache=True, inline="always")
+def _pressure_cd(knudsen):
+    return _CD_MIDDLE + _CD_HALF_SPAN * math.erf(_SLOPE * math.log(knudsen) - _OFFSET)
+
+
+@njit(cache=True)
+def derivatives(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsule_area, capsule_cd,
+                cd_scale, tether_diameter, skin_friction, quad_s, quad_w, intercept, slope, inv_step, scale,
+                vacuum):
+    """ẏ = [q̇, q̈] of the chain at state y (capsule_cd NaN: Knudsen bridging)."""
+    n = masses.shape[0] - 1
+    out = np.empty_like(y)
+    out[: n + 2] = y[n + 2:]
+    radius, theta, radius_dot, theta_dot = y[0], y[1], y[n + 2], y[n + 3]
+    c, s = math.cos(theta), math.sin(theta)
+    x = np.empty(n + 1)
+    z = np.empty(n + 1)
+    vx = np.empty(n + 1)
+    vz = np.empty(n + 1)
+    ux = np.empty(n)
+    uz = np.empty(n)
+    phi_dot = np.empty(n)
+    x[0], z[0] = radius * c, radius * s
+    vx[0], vz[0] = radius_dot * c - radius * theta_dot * s, radius_dot * s + radius * theta_dot * c
+    for k in range(n):
+        phi = theta + y[2 + k]
+        phi_dot[k] = theta_dot + y[n + 4 + k]
+        ux[k], uz[k] = math.cos(phi), math.sin(phi)
+        x[k + 1] = x[k] + ell * ux[k]
+        z[k + 1] = z[k] + ell * uz[k]
+        vx[k + 1] = vx[k] - ell * phi_dot[k] * uz[k]
+        vz[k + 1] = vz[k] + ell * phi_dot[k] * ux[k]
+
+    fx = np.empty(n + 1)
+    fz = np.empty(n + 1)
+    inv_m = np.empty(n + 1)
+    for i in range(n + 1):
+        r2 = x[i] * x[i] + z[i] * z[i]
+        g = -mu * masses[i] / (r2 * math.sqrt(r2))
+        fx[i], fz[i] = g * x[i], g * z[i]
+        inv_m[i] = 1.0 / masses[i]
+
+    # capsule drag, eq. (13)
+    rho, mfp = _atmosphere(math.sqrt(x[0] * x[0] + z[0] * z[0]) - earth_radius, intercept, slope, inv_step,
+                           scale, vacuum)
+    wx, wz = vx[0] + omega * z[0], vz[0] - omega * x[0]
+    cd = (_pressure_cd(mfp / capsule_diameter) if math.isnan(capsule_cd) else capsule_cd) * cd_scale
+    k_c = -0.5 * rho * cd * capsule_area * math.sqrt(wx * wx + wz * wz)
+    fx[0] += k_c * wx
+    fz[0] += k_c * wz
+
+    # link drag, eq. (21), at the quadrature points, shared by the end nodes
+    for j in range(n):
+        w0x, w0z = vx[j] + omega * z[j], vz[j] - omega * x[j]
+        w1x, w1z = vx[j + 1] + omega * z[j + 1], vz[j + 1] - omega * x[j + 1]
+        for p in range(quad_s.shape[0]):
+            sp = quad_s[p]
+            px = x[j] + sp * (x[j + 1] - x[j])
+            pz = z[j] + sp * (z[j + 1] - z[j])
+            pwx = w0x + sp * (w1x - w0x)
+            pwz = w0z + sp * (w1z - w0z)
+            rho, mfp = _atmosphere(math.sqrt(px * px + pz * pz) - earth_radius, intercept, slope, inv_step,
+                                   scale, vacuum)
+            along = pwx * ux[j] + pwz * uz[j]
+            normal = pwz * ux[j] - pwx * uz[j]
+            coef = -0.5 * tether_diameter * ell * quad_w[p] * rho * (
+                _pressure_cd(mfp / tether_diameter) * abs(normal) + math.pi * skin_friction * abs(along))
+            fx[j] += (1.0 - sp) * coef * pwx
+            fz[j] += (1.0 - sp) * coef * pwz
+            fx[j + 1] += sp * coef * pwx
+            fz[j + 1] += sp * coef * pwz
+
+    # tensions: u_k · (a_k − a_{k−1}) = −ℓ φ̇_k², tridiagonal (Thomas algorithm)
+    if n:
+        rhs = np.empty(n)
+        diag = np.empty(n)
+        off = np.empty(n)
+        for j in range(n):
+            rhs[j] = -ell * phi_dot[j] ** 2 - (ux[j] * (fx[j + 1] * inv_m[j + 1] - fx[j] * inv_m[j])
+                                              + uz[j] * (fz[j + 1] * inv_m[j + 1] - fz[j] * inv_m[j]))
+            diag[j] = -(inv_m[j] + inv_m[j + 1])
+            if j < n - 1:
+                off[j] = (ux[j] * ux[j + 1] + uz[j] * uz[j + 1]) * inv_m[j + 1]
+        for j in range(1, n):  # forward elimination
+            factor = off[j - 1] / diag[j - 1]
+            diag[j] -= factor * off[j - 1]
+            rhs[j] -= factor * rhs[j - 1]
+        tension = rhs[n - 1] / diag[n - 1]
+        for j in range(n - 1, -1, -1):  # back substitution, applying each tension to its nodes
+            if j < n - 1:
+                tension = (rhs[j] - off[j] * tension) / diag[j]
+            fx[j] += tension * ux[j]
+            fz[j] += tension * uz[j]
+            fx[j + 1] -= tension * ux[j]
+            fz[j + 1] -= tension * uz[j]
+
+    ax0, az0 = fx[0] * inv_m[0], fz[0] * inv_m[0]
+    out[n + 2] = ax0 * c + az0 * s + radius * theta_dot * theta_dot
+    theta_dd = (az0 * c - ax0 * s - 2.0 * radius_dot * theta_dot) / radius
+    out[n + 3] = theta_dd
+    for j in range(n):
+        dax = fx[j + 1] * inv_m[j + 1] - fx[j] * inv_m[j]
+        daz = fz[j + 1] * inv_m[j + 1] - fz[j] * inv_m[j]
+        out[n + 4 + j] = (daz * ux[j] - dax * uz[j]) / ell - theta_dd
+    return out

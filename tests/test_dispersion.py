@@ -1,0 +1,275 @@
+"""Dispersions: reproducible sampling, the footprint, statistics, local vs Dask, failures, kill and resume."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tether_viz import dispersion as dp
+from tether_viz.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+BASE = """
+name = "short"
+[tether]
+length_km = 20.0
+diameter_mm = 1.0
+links = {links}
+[release]
+altitude_km = 120.0
+speed_m_s = 7600.0
+flight_path_angle_deg = -1.5
+[run]
+end_altitude_km = 60.0
+output_step_s = 5.0
+"""
+
+INPUTS = """
+[inputs]
+"atmosphere.density_scale" = { distribution = "truncated_normal", mean = 1.0, std = 0.15, low = 0.5, high = 1.5 }
+"capsule.drag_scale" = { distribution = "normal", mean = 1.0, std = 0.05 }
+"release.flight_path_angle_deg" = { distribution = "uniform", low = -2.0, high = -1.0 }
+"""
+
+
+def make(tmp_path, samples=4, seed=1, links=0, twins=False, inputs=INPUTS, name="d"):
+    (tmp_path / f"base{links}.toml").write_text(BASE.format(links=links))
+    path = tmp_path / f"{name}.toml"
+    path.write_text(f'base = "base{links}.toml"\nsamples = {samples}\nseed = {seed}\n'
+                    f"twins = {'true' if twins else 'false'}\n{inputs}")
+    return dp.load_dispersion(path)
+
+
+def run(disp, out, **kw):
+    kw.setdefault("workers", 1)
+    kw.setdefault("progress", False)
+    kw.setdefault("figures", False)
+    return dp.run_dispersion(disp, out, **kw)
+
+
+# ------------------------------------------------------------------------------------------ sampling
+
+
+def test_same_seed_same_table_and_a_different_seed_does_not(tmp_path):
+    a = run(make(tmp_path, seed=7), tmp_path / "a")
+    b = run(make(tmp_path, seed=7), tmp_path / "b", workers=2)
+    c = run(make(tmp_path, seed=8), tmp_path / "c")
+    ta, tb, tc = ((tmp_path / d / "table.csv").read_text() for d in "abc")
+    assert ta == tb
+    assert ta != tc
+    assert [r["sample"] for r in a.rows] == [0, 1, 2, 3]
+    assert all(r["status"] == "ok" for r in a.rows + b.rows + c.rows)
+    assert all(r["stop_reason"] == "end altitude" and r["downrange_km"] > 500 for r in a.rows)
+
+
+def test_a_samples_inputs_do_not_depend_on_the_sample_count_or_the_key_order(tmp_path):
+    d4 = make(tmp_path, samples=4)
+    d9 = make(tmp_path, samples=9)
+    assert d4.values(2) == d9.values(2) == d9.all_values()[2]
+    assert d4.values(2) != d4.values(3)
+    lines = INPUTS.strip().splitlines()
+    reordered = "\n".join([lines[0], *reversed(lines[1:])])
+    assert make(tmp_path, inputs=reordered).values(2) == d4.values(2)
+
+
+def test_distributions_draw_what_they_say():
+    def draws(spec, n=2000):
+        inp = dp.parse_input("<t>", "capsule.mass_kg", spec)
+        return np.array([v["capsule.mass_kg"] for v in dp.sample_values([inp], 3, n, range(n))])
+
+    x = draws({"distribution": "normal", "mean": 10.0, "std": 2.0})
+    assert abs(x.mean() - 10.0) < 0.2 and abs(x.std() - 2.0) < 0.15
+    x = draws({"distribution": "uniform", "low": 1.0, "high": 3.0})
+    assert x.min() >= 1.0 and x.max() < 3.0 and abs(x.mean() - 2.0) < 0.05
+    x = draws({"distribution": "truncated_normal", "mean": 1.0, "std": 0.5, "low": 0.8, "high": 1.5})
+    assert x.min() >= 0.8 and x.max() <= 1.5 and x.min() < 0.83 and x.max() > 1.47
+    x = draws({"distribution": "truncated_normal", "mean": 1.0, "std": 0.0, "low": 0.5, "high": 1.5}, n=5)
+    assert (x == 1.0).all()
+    links = dp.parse_input("<t>", "tether.links", {"distribution": "uniform", "low": 1.0, "high": 3.0})
+    assert all(isinstance(v["tether.links"], int) for v in dp.sample_values([links], 0, 5, range(5)))
+
+
+@pytest.mark.parametrize("inputs, message", [
+    ('[inputs]\n"capsule.mass" = { distribution = "normal", mean = 1.0, std = 1.0 }', "not a scenario key"),
+    ('[inputs]\n"capsule.mass_kg" = { distribution = "lognormal", mean = 1.0, std = 1.0 }', "distribution must be"),
+    ('[inputs]\n"capsule.mass_kg" = { distribution = "normal", mean = 1.0 }', "missing std"),
+    ('[inputs]\n"capsule.mass_kg" = { distribution = "normal", mean = 1.0, std = -1.0 }', "std must be >= 0"),
+    ('[inputs]\n"capsule.mass_kg" = { distribution = "uniform", low = 2.0, high = 1.0 }', "must not exceed"),
+    ('[inputs]\n"atmosphere.model" = { distribution = "uniform", low = 2.0, high = 3.0 }', "not a numeric key"),
+    ("", "inputs: is empty"),
+])
+def test_bad_dispersion_files_name_the_key(tmp_path, inputs, message):
+    with pytest.raises(dp.DispersionError, match=message):
+        make(tmp_path, inputs=inputs)
+
+
+def test_the_shipped_example_loads():
+    d = dp.load_dispersion(ROOT / "scenarios" / "dispersions" / "paper_20km_1mm.toml")
+    assert d.samples == 200 and d.twins and d.base.links == 4
+    assert {"atmosphere.density_scale", "release.cut_angle_deg", "release.swing_start_deg", "capsule.drag_scale",
+            "capsule.mass_kg"} == set(d.input_keys)
+    assert all(0.5 <= d.values(k)["atmosphere.density_scale"] <= 1.5 for k in range(20))
+
+
+# ----------------------------------------------------------------------------------------- footprint
+
+
+def test_longitude_in_the_earth_fixed_frame():
+    assert dp.earth_fixed_longitude_deg([0.0, 1.0], math.pi / 2) == pytest.approx(0.0)
+    assert dp.earth_fixed_longitude_deg([-1.0, 0.0], 0.0) == pytest.approx(-180.0)  # wrapped to [-180, 180)
+    assert dp.earth_fixed_longitude_deg([1.0, 0.0], math.radians(30)) == pytest.approx(-30.0)
+    np.testing.assert_allclose(dp.wrap_deg([180.0, 190.0, -190.0, 540.0]), [-180.0, -170.0, 170.0, -180.0])
+
+
+def test_downrange_over_the_rotating_earth():
+    R = 6.371e6
+    ang = np.radians(np.linspace(0.0, 200.0, 201))  # a track over more than half the globe
+    r = np.c_[np.cos(ang), np.sin(ang)] * (R + 60e3)
+    assert dp.downrange_km(r, np.zeros_like(ang), R) == pytest.approx(math.radians(200.0) * R / 1e3)
+    # the Earth turning under the capsule as fast as it flies: it stays above the same point
+    assert dp.downrange_km(r, ang, R) == pytest.approx(0.0, abs=1e-6)
+    assert dp.downrange_km(r, ang / 2, R) == pytest.approx(math.radians(100.0) * R / 1e3)
+
+
+# ---------------------------------------------------------------------------------------- statistics
+
+
+def test_statistics_with_known_answers():
+    x = np.linspace(0.0, 1.0, 50)
+    assert dp.spearman(x, 3 * x)[0] == pytest.approx(1.0)
+    assert dp.spearman(x, -x**3 + 2)[0] == pytest.approx(-1.0)
+    assert math.isnan(dp.spearman(x, np.ones_like(x))[0])  # a constant output: undefined, not 0
+    rng = np.random.default_rng(0)
+    y = rng.normal(5.0, 2.0, 400)
+    s = dp.summary_statistics(y)
+    assert s["n"] == 400 and s["mean_ci_low"] < 5.0 < s["mean_ci_high"]
+    assert s["std_ci_low"] < 2.0 < s["std_ci_high"]
+    assert s["mean_ci_high"] - s["mean"] == pytest.approx(1.966 * s["std"] / 20, rel=1e-3)
+    z = dp.summary_statistics([4.0] * 5 + [None])
+    assert z["n"] == 5 and z["mean"] == 4.0 and z["std"] == 0.0 and z["mean_ci_low"] == z["mean_ci_high"] == 4.0
+    rows = [{"a": v, "b": rng.normal(), "y": 3 * v} for v in x]
+    ranked = dp.sensitivity(rows, ["b", "a"], ["y"])
+    assert [d["input"] for d in ranked] == ["a", "b"] and ranked[0]["rank"] == 1
+
+
+def test_zero_spread_in_zero_spread_out(tmp_path):
+    inputs = '[inputs]\n"capsule.drag_scale" = { distribution = "normal", mean = 1.0, std = 0.0 }'
+    r = run(make(tmp_path, samples=3, inputs=inputs), tmp_path / "out")
+    for s in r.statistics:
+        assert s["n"] == 3 and s["std"] == 0.0 and s["mean_ci_low"] == s["mean"] == s["mean_ci_high"], s
+    assert all(math.isnan(d["spearman_rho"]) for d in r.sensitivity)
+
+
+# -------------------------------------------------------------------------------- executors, failures
+
+
+def test_dask_local_cluster_gives_the_same_table_as_local_processes(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    disp = make(tmp_path, links=2, twins=True)
+    run(disp, tmp_path / "local", workers=2, figures=True)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        run(disp, tmp_path / "dask", scheduler=cluster.scheduler_address)
+    local = (tmp_path / "local" / "table.csv").read_text()
+    assert local == (tmp_path / "dask" / "table.csv").read_text()
+    rows = dp.run_dispersion(disp, tmp_path / "local", resume=True, progress=False, figures=False).rows
+    assert all(r["status"] == "ok" for r in rows)
+    # the twin (no tether) heats more than the tethered capsule
+    assert all(r["untethered_peak_heat_flux_W_m2"] > r["peak_heat_flux_W_m2"] for r in rows)
+    for f in ("histograms.png", "footprint.png", "sensitivity.png", "statistics.csv", "sensitivity.csv"):
+        assert (tmp_path / "local" / f).stat().st_size > 0
+
+
+def test_a_failing_sample_is_recorded_and_the_others_run(tmp_path, capsys):
+    inputs = '[inputs]\n"capsule.mass_kg" = { distribution = "normal", mean = 100.0, std = 300.0 }'
+    make(tmp_path, samples=6, seed=3, inputs=inputs)
+    assert main(["disperse", str(tmp_path / "d.toml"), "--out", str(tmp_path / "out"), "--workers", "2", "-q"]) == 1
+    rows = [dp.typed(r) for r in dp.read_samples(tmp_path / "out" / "samples.csv").values()]
+    assert len(rows) == 6
+    failed = [r for r in rows if r["status"] != "ok"]
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert failed and ok
+    for r in failed:
+        assert r["capsule.mass_kg"] <= 0 and "ScenarioError" in r["status"] and "mass_kg" in r["status"]
+        assert r["peak_heat_flux_W_m2"] is None
+    assert all(r["capsule.mass_kg"] > 0 and r["peak_heat_flux_W_m2"] > 0 for r in ok)
+    assert f"{len(ok)} of 6 samples ok" in capsys.readouterr().out
+
+
+def test_parquet_table(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    r = run(make(tmp_path, samples=2), tmp_path / "out", parquet=True)
+    t = pq.read_table(tmp_path / "out" / "table.parquet").to_pylist()
+    assert [row["sample"] for row in t] == [0, 1]
+    assert t[1]["peak_heat_flux_W_m2"] == r.rows[1]["peak_heat_flux_W_m2"]
+
+
+# ------------------------------------------------------------------------------------ kill and resume
+
+
+def test_an_interrupted_run_keeps_its_samples_and_resume_completes_it(tmp_path):
+    disp = make(tmp_path, samples=6)
+    calls = []
+
+    def interrupted_after_3(*task):
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        calls.append(task[0])
+        return dp.run_sample(*task)
+
+    with pytest.raises(KeyboardInterrupt):
+        run(disp, tmp_path / "out", task=interrupted_after_3)
+    assert sorted(dp.read_samples(tmp_path / "out" / "samples.csv")) == [0, 1, 2]
+    with pytest.raises(dp.DispersionError, match="--resume"):  # never silently thrown away
+        run(disp, tmp_path / "out")
+    with pytest.raises(dp.DispersionError, match="seed differs"):
+        run(make(tmp_path, samples=6, seed=2, name="other"), tmp_path / "out", resume=True)
+    ran = []
+
+    def counting(*task):
+        ran.append(task[0])
+        return dp.run_sample(*task)
+
+    r = run(disp, tmp_path / "out", resume=True, task=counting)
+    assert sorted(ran) == [3, 4, 5] and r.ran == 3
+    run(disp, tmp_path / "fresh")
+    assert (tmp_path / "out" / "table.csv").read_text() == (tmp_path / "fresh" / "table.csv").read_text()
+    # more samples later: the first six are kept, only the new ones run
+    ran.clear()
+    r = run(make(tmp_path, samples=8), tmp_path / "out", resume=True, task=counting)
+    assert sorted(ran) == [6, 7] and len(r.rows) == 8
+
+
+def test_a_killed_cli_run_resumes_without_repeating_samples(tmp_path):
+    make(tmp_path, samples=6, links=2)
+    out = tmp_path / "out"
+    log = out / "samples.csv"
+    cmd = [sys.executable, "-m", "tether_viz", "disperse", str(tmp_path / "d.toml"), "--out", str(out),
+           "--workers", "1", "-q"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            if log.exists() and len(log.read_text().splitlines()) >= 3:  # header + 2 samples
+                break
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    before = dp.read_samples(log)
+    assert 2 <= len(before) < 6, "the run finished before it could be killed"
+    assert not (out / "table.csv").exists()
+    r = dp.run_dispersion(dp.load_dispersion(tmp_path / "d.toml"), out, workers=1, progress=False, resume=True,
+                          figures=False)
+    assert r.ran == 6 - len(before)
+    after = dp.read_samples(log)
+    assert sorted(after) == list(range(6)) and len(log.read_text().splitlines()) == 7  # each sample once
+    assert all(after[k] == before[k] for k in before)
+    assert all(row["status"] == "ok" for row in r.rows)
