@@ -42,9 +42,9 @@ def test_compiled_equals_reference(links, points, model, scale, cd):
         n2 = links + 2
         np.testing.assert_array_equal(fast[:n2], ref[:n2])
         # both do the same double-precision arithmetic in a different order: agree to round-off, compared
-        # as accelerations (m/s²): θ̈ times R, α̈ times ℓ, against the largest force per mass (gravity)
+        # as accelerations (m/s²): θ̈ times R, α̈ times ℓ, relative to the largest of them
         k = np.concatenate(([1.0, y[0]], np.full(links, chain.link_length)))
-        np.testing.assert_allclose(k * fast[n2:], k * ref[n2:], rtol=0, atol=1e-12 * 10.0)
+        np.testing.assert_allclose(k * fast[n2:], k * ref[n2:], rtol=0, atol=1e-12 * max(10.0, np.abs(k * ref[n2:]).max()))
 
 
 def test_other_atmospheres_use_the_reference():
