@@ -58,3 +58,17 @@ def test_other_atmospheres_use_the_reference():
     assert chain.kernel_args is None
     y = next(random_states(np.random.default_rng(0), 3))
     np.testing.assert_array_equal(ch.derivatives(0.0, y, chain), ch.reference_derivatives(0.0, y, chain))
+
+
+def test_compiled_evaluate_equals_reference():
+    sc = from_dict({"tether": {"length_km": 30.0, "diameter_mm": 2.0, "links": 5, "drag_points_per_link": 2}})
+    chain = reentry_chain(sc, atmosphere_model("us1976"))
+    for y in random_states(np.random.default_rng(5), 5, count=10):
+        fast, ref = ch.evaluate(chain, y), ch.reference_evaluate(chain, y)
+        for name in ("r", "v"):
+            np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-14, atol=1e-6)
+        for name in ("acceleration", "capsule_drag", "tether_force", "tension"):
+            a, b = getattr(fast, name), getattr(ref, name)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * max(1.0, np.abs(b).max()))
+        for name in ("density", "knudsen", "cd", "relative_speed"):
+            assert getattr(fast, name) == pytest.approx(getattr(ref, name), rel=1e-13)

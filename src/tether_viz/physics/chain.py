@@ -248,7 +248,22 @@ def _pairs(c) -> np.ndarray:
 
 
 def evaluate(chain: Chain, y: np.ndarray) -> Forces:
-    """Solve the equations of motion at state ``y = [q, q̇]`` in O(N); see the module docstring."""
+    """Solve the equations of motion at state ``y = [q, q̇]`` in O(N); see the module docstring.
+
+    Compiled when the atmosphere has a lookup table (as ``derivatives``), else the numpy reference.
+    """
+    if chain.kernel_args is None:
+        return reference_evaluate(chain, y)
+    out, tension, x, z, vx, vz, ax, az, d = chain_compiled.evaluate(y, *chain.kernel_args)
+    n2 = chain.links + 2
+    tether_force = (np.array([tension[0] * np.cos(y[1] + y[2]) + d[6], tension[0] * np.sin(y[1] + y[2]) + d[7]])
+                    if chain.links else np.zeros(2))
+    return Forces(np.stack([x, z], 1), np.stack([vx, vz], 1), out[n2:], tension, np.stack([ax, az], 1),
+                  d[:2].copy(), tether_force, float(d[2]), float(d[3]), float(d[4]), float(d[5]))
+
+
+def reference_evaluate(chain: Chain, y: np.ndarray) -> Forces:
+    """The numpy form of ``evaluate`` (the reference the compiled one is tested against)."""
     qdd, tension, force, acc, z, w, u, drag_c, rho_c, kn_c, cd_c, speed_c, link1_share = _solve(chain, y)
     pair = _pairs
     # eq. (B2): everything the tether applies to the capsule: link 1's tension and its drag share

@@ -37,7 +37,19 @@ def derivatives(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsu
                 cd_scale, tether_diameter, skin_friction, quad_s, quad_w, intercept, slope, inv_step, scale,
                 vacuum):
     """ẏ = [q̇, q̈] of the chain at state y (capsule_cd NaN: Knudsen bridging)."""
+    return evaluate(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsule_area, capsule_cd,
+                    cd_scale, tether_diameter, skin_friction, quad_s, quad_w, intercept, slope, inv_step, scale,
+                    vacuum)[0]
+
+
+@njit(cache=True)
+def evaluate(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsule_area, capsule_cd,
+             cd_scale, tether_diameter, skin_friction, quad_s, quad_w, intercept, slope, inv_step, scale,
+             vacuum):
+    """ẏ and what the samples need: (ẏ, tensions (N,), node x, y, vx, vy, ax, ay (N+1,) each,
+    capsule diagnostics [drag x, drag y, density, Knudsen, C_D, relative speed, link-1 drag share x, y])."""
     n = masses.shape[0] - 1
+    diag_out = np.zeros(8)
     out = np.empty_like(y)
     out[: n + 2] = y[n + 2:]
     radius, theta, radius_dot, theta_dot = y[0], y[1], y[n + 2], y[n + 3]
@@ -74,9 +86,12 @@ def derivatives(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsu
                            scale, vacuum)
     wx, wz = vx[0] + omega * z[0], vz[0] - omega * x[0]
     cd = (_pressure_cd(mfp / capsule_diameter) if math.isnan(capsule_cd) else capsule_cd) * cd_scale
-    k_c = -0.5 * rho * cd * capsule_area * math.sqrt(wx * wx + wz * wz)
+    speed_c = math.sqrt(wx * wx + wz * wz)
+    k_c = -0.5 * rho * cd * capsule_area * speed_c
     fx[0] += k_c * wx
     fz[0] += k_c * wz
+    diag_out[0], diag_out[1], diag_out[2] = k_c * wx, k_c * wz, rho
+    diag_out[3], diag_out[4], diag_out[5] = mfp / capsule_diameter, cd, speed_c
 
     # link drag, eq. (21), at the quadrature points, shared by the end nodes
     for j in range(n):
@@ -96,10 +111,14 @@ def derivatives(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsu
                 _pressure_cd(mfp / tether_diameter) * abs(normal) + math.pi * skin_friction * abs(along))
             fx[j] += (1.0 - sp) * coef * pwx
             fz[j] += (1.0 - sp) * coef * pwz
+            if j == 0:
+                diag_out[6] += (1.0 - sp) * coef * pwx
+                diag_out[7] += (1.0 - sp) * coef * pwz
             fx[j + 1] += sp * coef * pwx
             fz[j + 1] += sp * coef * pwz
 
     # tensions: u_k · (a_k − a_{k−1}) = −ℓ φ̇_k², tridiagonal (Thomas algorithm)
+    tensions = np.empty(n)
     if n:
         rhs = np.empty(n)
         diag = np.empty(n)
@@ -118,6 +137,7 @@ def derivatives(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsu
         for j in range(n - 1, -1, -1):  # back substitution, applying each tension to its nodes
             if j < n - 1:
                 tension = (rhs[j] - off[j] * tension) / diag[j]
+            tensions[j] = tension
             fx[j] += tension * ux[j]
             fz[j] += tension * uz[j]
             fx[j + 1] -= tension * ux[j]
@@ -127,8 +147,8 @@ def derivatives(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsu
     out[n + 2] = ax0 * c + az0 * s + radius * theta_dot * theta_dot
     theta_dd = (az0 * c - ax0 * s - 2.0 * radius_dot * theta_dot) / radius
     out[n + 3] = theta_dd
+    ax = fx * inv_m
+    az = fz * inv_m
     for j in range(n):
-        dax = fx[j + 1] * inv_m[j + 1] - fx[j] * inv_m[j]
-        daz = fz[j + 1] * inv_m[j + 1] - fz[j] * inv_m[j]
-        out[n + 4 + j] = (daz * ux[j] - dax * uz[j]) / ell - theta_dd
-    return out
+        out[n + 4 + j] = ((az[j + 1] - az[j]) * ux[j] - (ax[j + 1] - ax[j]) * uz[j]) / ell - theta_dd
+    return out, tensions, x, z, vx, vz, ax, az, diag_out
