@@ -1,7 +1,6 @@
 """McapRecorder: real MCAP files written by the mcap library, read back with its reader."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -34,6 +34,8 @@ def beta_equiv(capsule_mass, altitude, density, relative_speed, capsule_drag, te
     area = equivalent_drag_area(density, relative_speed, capsule_drag, tether_drag)[m]
     hh = h[m]
     ok = np.isfinite(area)
+    if ok.sum() < 2:  # no atmosphere: C_D S is undefined
+        return None
     mean_area = abs(np.trapezoid(area[ok], hh[ok])) / (hh[ok].max() - hh[ok].min())
     return float(capsule_mass / mean_area)
 

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tether_viz.scenario import SCHEMA, Scenario, ScenarioError, all_keys, load_scenario
+from tether_viz.scenario import SCHEMA, Scenario, all_keys, load_scenario
 
 DISPERSION_KEYS = {"base", "name", "description", "samples", "seed", "twins", "inputs"}
 DISTRIBUTIONS = {

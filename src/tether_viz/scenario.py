@@ -334,7 +334,7 @@ def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
                                 "(altitude_km, speed_m_s, flight_path_angle_deg), not both")
         missing = [k for k in ("altitude_km", "speed_m_s", "flight_path_angle_deg") if k not in given]
         if missing:
-            raise ScenarioError(path, f"release.{missing[0]}", f"missing; a release state needs altitude_km, "
+            raise ScenarioError(path, f"release.{missing[0]}", "missing; a release state needs altitude_km, "
                                 "speed_m_s and flight_path_angle_deg together")
         swing = None
     else:

@@ -143,6 +143,7 @@ class _Run:
         self.peak_pending = False      # the step after the best one is still to come
         self.station: tuple | None = None  # (t, r, v) of the station at release
         self.heat: _HeatShield | None = None
+        self.phase: _Phase | None = None  # the phase being integrated
 
     def emit_event(self, event: Event):
         self.events.append(event)
@@ -169,7 +170,7 @@ class _Run:
 def capsule_heat_flux(chain: ch.Chain, nose_radius: float, y: np.ndarray) -> float:
     """Sutton–Graves heat flux (W/m²) at the capsule for the chain's state y."""
     n = chain.links
-    radius, theta, radius_dot, theta_dot = y[0], y[1], y[n + 2], y[n + 3]
+    radius, radius_dot, theta_dot = y[0], y[n + 2], y[n + 3]
     w_t = radius * (theta_dot - chain.rotation)  # along-track wind-relative speed (eq. 12)
     density = chain.atmosphere.properties(np.array([radius - chain.earth_radius]))[0][0]
     return float(sutton_graves(density, np.hypot(radius_dot, w_t), nose_radius))
@@ -234,6 +235,7 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
     Emits the samples on the output grid and returns (stop name, t, y) at the stop.
     """
     scenario = run.scenario
+    run.phase = phase
     chain = phase.chain
     n_q = chain.links + 2
     if phase.name == "swing":  # short and smooth: integrate it tightly, its end is the release state
@@ -386,12 +388,7 @@ def _finish(run: _Run, reentry: _Phase, stop: str, t_stop: float, y_stop, releas
     """Emit the last sample and the end events, build the Result and hand it to the sinks."""
     scenario = run.scenario
     if y_stop is not None and run.samples and t_stop > run.samples[-1].t:
-        phase = reentry if "sample" in release else run.samples[-1].phase
-        if isinstance(phase, str):  # the swing never reached release
-            phase = _Phase("swing", swing.dumbbell(scenario.mu, scenario.earth_radius, scenario.tether_length,
-                                                    scenario.capsule_mass, scenario.station_mass,
-                                                    atmosphere_model("none")), scenario.links)
-        run.emit(phase, t_stop, y_stop)
+        run.emit(run.phase, t_stop, y_stop)
     peak = _refine_peak(run, reentry.chain) if run.peak_window else None
     if peak is not None:
         run.emit_event(Event(peak[0], "peak_heat_flux", f"{peak[1]:.6g} W/m²"))

@@ -16,9 +16,7 @@ is reported in the table with its reason; the others still run.
 import csv
 import itertools
 import math
-import os
 import tomllib
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from tether_viz.view.scene import (ATMOSPHERE_SHELL_KM, CAMERA_MODES, EVENT_LABELS, Frames, decimate_index,
+from tether_viz.view.scene import (ATMOSPHERE_SHELL_KM, CAMERA_MODES, Frames, decimate_index,
                                    graticule, readout_text)
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
