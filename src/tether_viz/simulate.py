@@ -103,15 +103,26 @@ class _HeatShield:
         self.chain = chain
         self.u = np.full(self.grid.x.size, scenario.initial_temperature)
         self.t = None          # time of self.u; None before release
+        self.q = 0.0           # heat flux at self.t (W/m²)
         self.steps: list = []  # (t_start, t_end, dense output) of the integrator steps not yet passed
         self.absorbed = 0.0
         self.radiated = 0.0
 
-    def flux(self, t: float) -> float:
-        for t_a, t_b, sol in reversed(self.steps):
-            if t_a <= t <= t_b:
-                return capsule_heat_flux(self.chain, self.nose_radius, sol(t))
-        raise ValueError(f"no integrator step covers t = {t} s")
+    def fluxes(self, times: np.ndarray) -> np.ndarray:
+        """Heat flux (W/m²) at the given times, from the stored steps' dense outputs (one call per step)."""
+        q = np.full(times.size, np.nan)
+        for t_a, t_b, sol in self.steps:
+            m = (times >= t_a) & (times <= t_b) & np.isnan(q)
+            if m.any():
+                q[m] = capsule_heat_flux(self.chain, self.nose_radius, sol(times[m]))
+        if np.isnan(q).any():
+            raise ValueError(f"no integrator step covers t = {times[np.isnan(q)][0]} s")
+        return q
+
+    def start(self, t: float, y: np.ndarray):
+        """Begin at release: time t (s), state y."""
+        self.t = t
+        self.q = float(capsule_heat_flux(self.chain, self.nose_radius, y))
 
     def advance_to(self, t: float):
         """March the conduction from self.t to t in steps of at most HEAT_MAX_DT_S."""
@@ -120,13 +131,13 @@ class _HeatShield:
             return
         n = max(1, int(np.ceil(span / HEAT_MAX_DT_S - 1e-9)))
         times = np.linspace(self.t, t, n + 1)
-        q = [self.flux(tk) for tk in times]
+        q = np.concatenate(([self.q], self.fluxes(times[1:])))
         for k in range(n):
-            self.u, radiated = conduction.advance(self.grid, self.u, q[k], q[k + 1], times[k + 1] - times[k],
-                                                  self.emissivity)
+            dt = times[k + 1] - times[k]
+            self.u, radiated = conduction.advance(self.grid, self.u, q[k], q[k + 1], dt, self.emissivity)
             self.radiated += radiated
-            self.absorbed += 0.5 * (q[k] + q[k + 1]) * (times[k + 1] - times[k])
-        self.t = t
+            self.absorbed += 0.5 * (q[k] + q[k + 1]) * dt
+        self.t, self.q = t, float(q[-1])
         self.steps = [st for st in self.steps if st[1] >= t]
 
 
@@ -167,13 +178,13 @@ class _Run:
         return kepler_step(r0, v0, self.scenario.mu, t - t0)
 
 
-def capsule_heat_flux(chain: ch.Chain, nose_radius: float, y: np.ndarray) -> float:
-    """Sutton–Graves heat flux (W/m²) at the capsule for the chain's state y."""
+def capsule_heat_flux(chain: ch.Chain, nose_radius: float, y: np.ndarray):
+    """Sutton–Graves heat flux (W/m²) at the capsule for the chain's state y, (n_y,) or (n_y, n_t)."""
     n = chain.links
     radius, radius_dot, theta_dot = y[0], y[n + 2], y[n + 3]
     w_t = radius * (theta_dot - chain.rotation)  # along-track wind-relative speed (eq. 12)
-    density = chain.atmosphere.properties(np.array([radius - chain.earth_radius]))[0][0]
-    return float(sutton_graves(density, np.hypot(radius_dot, w_t), nose_radius))
+    density = chain.atmosphere.properties(np.asarray(radius) - chain.earth_radius)[0]
+    return sutton_graves(density, np.hypot(radius_dot, w_t), nose_radius)
 
 
 def make_sample(scenario: Scenario, phase: _Phase, t: float, y: np.ndarray, station, heat) -> Sample:
@@ -287,7 +298,7 @@ def _track_peak(run: _Run, chain: ch.Chain, t_old: float, t_end: float, sol):
 
     The peak lies in the step that ends at the largest step-end value or in the step after it.
     """
-    q_end = capsule_heat_flux(chain, run.scenario.nose_radius, sol(t_end))
+    q_end = float(capsule_heat_flux(chain, run.scenario.nose_radius, sol(t_end)))
     step = (t_old, t_end, sol)
     if q_end > run.peak_q:
         run.peak_q, run.peak_window, run.peak_pending = q_end, [step], True
@@ -302,10 +313,10 @@ def _refine_peak(run: _Run, chain: ch.Chain):
     for t_a, t_b, sol in run.peak_window:
         if t_b <= t_a:
             continue
-        res = minimize_scalar(lambda t: -capsule_heat_flux(chain, run.scenario.nose_radius, sol(t)),
+        res = minimize_scalar(lambda t: -float(capsule_heat_flux(chain, run.scenario.nose_radius, sol(t))),
                               bounds=(t_a, t_b), method="bounded", options={"xatol": 1e-6})
         for t in (res.x, t_a, t_b):
-            q = capsule_heat_flux(chain, run.scenario.nose_radius, sol(t))
+            q = float(capsule_heat_flux(chain, run.scenario.nose_radius, sol(t)))
             if best is None or q > best[1]:
                 best = (float(t), q, sol(t))
     return best
@@ -360,8 +371,8 @@ def _simulate(scenario: Scenario, sinks: tuple) -> Result:
             y_release = swing.given_release_state(scenario.earth_radius, scenario.release_altitude,
                                                   scenario.release_speed, scenario.release_flight_path_angle,
                                                   scenario.links)
+        run.heat.start(t_stop, y_release)
         run.emit(reentry, t_stop, y_release)
-        run.heat.t = t_stop
         release["sample"] = run.samples[-1]
         run.emit_event(Event(t_stop, "release", "tether cut at the station" if scenario.swing else
                              "release state given in the scenario"))

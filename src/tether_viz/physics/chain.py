@@ -333,13 +333,13 @@ def forcing(chain: Chain, q: np.ndarray, q_dot: np.ndarray) -> np.ndarray:
 
 
 def energy(chain: Chain, r: np.ndarray, v: np.ndarray) -> float:
-    """Total mechanical energy Σ ½ m v² − μ m / r (J) of the nodes."""
-    return float(
-        0.5 * np.sum(chain.masses * np.einsum("ik,ik->i", v, v))
-        - chain.mu * np.sum(chain.masses / np.sqrt(np.einsum("ik,ik->i", r, r)))
-    )
+    """Total mechanical energy Σ ½ m v² − μ m / r (J) of the nodes; r, v: (N+1, 2)."""
+    m = chain.masses
+    speed2 = v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]
+    dist = np.sqrt(r[:, 0] * r[:, 0] + r[:, 1] * r[:, 1])
+    return float(0.5 * (m @ speed2) - chain.mu * (m @ (1.0 / dist)))
 
 
 def angular_momentum(chain: Chain, r: np.ndarray, v: np.ndarray) -> float:
-    """Total angular momentum about Earth's centre, z component (kg m²/s)."""
-    return float(np.sum(chain.masses * (r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0])))
+    """Total angular momentum about Earth's centre, z component (kg m²/s); r, v: (N+1, 2)."""
+    return float(chain.masses @ (r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0]))
