@@ -202,3 +202,13 @@ def test_chain_masses_lump_the_tether_equally():
     assert chain.masses[0] == sc.capsule_mass
     np.testing.assert_allclose(chain.masses[1:], sc.tether_mass / 5)
     assert sc.tether_mass == pytest.approx(1560 * math.pi * 0.25e-6 * 20e3)  # ρ π d²/4 L (kg)
+
+
+def test_results_and_scenarios_pickle_for_worker_processes():
+    import pickle
+
+    r = simulate(case(2, **SHORT, run={"end_altitude_km": 100.0}))
+    back = pickle.loads(pickle.dumps(r))
+    assert back.summary == r.summary and back.scenario == r.scenario
+    np.testing.assert_array_equal(back.nodes_r, r.nodes_r)
+    assert not back.altitude.flags.writeable

@@ -104,6 +104,9 @@ class Result:
     def back_face_temperature(self) -> np.ndarray:
         return self.series["temperature"][:, -1]
 
+    def __reduce__(self):  # mapping proxies do not pickle: rebuild from plain dicts
+        return _rebuild, (self.scenario, dict(self.series), self.events, dict(self.summary), self.depth)
+
     @property
     def stop_reason(self) -> str:
         return self.summary["stop_reason"]
@@ -117,6 +120,11 @@ def _readonly(a) -> np.ndarray:
     a = np.asarray(a)
     a.flags.writeable = False
     return a
+
+
+def _rebuild(scenario, series, events, summary, depth) -> Result:
+    return Result(scenario, MappingProxyType({k: _readonly(v) for k, v in series.items()}), tuple(events),
+                  MappingProxyType(summary), _readonly(depth))
 
 
 def build_result(scenario, samples: list[Sample], events: list[Event], summary, depth) -> Result:
