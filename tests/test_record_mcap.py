@@ -9,6 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 from mcap.reader import make_reader
+from sinks import Interrupt
 
 from tether_viz import recording, simulate
 from tether_viz.cli import json_ready
@@ -169,21 +170,6 @@ def test_truncated_mcap_mid_file(run, tmp_path):
     n = len(part.t)
     assert 0 < n < len(result.t)
     assert np.array_equal(part.heat_flux, result.heat_flux[:n])
-
-
-class Interrupt:
-    def __init__(self, n):
-        self.n, self.seen = n, 0
-
-    def start(self, sc): pass
-    def event(self, e): pass
-    def finish(self, r): pass
-    def close(self): pass
-
-    def sample(self, s):
-        self.seen += 1
-        if self.seen == self.n:
-            raise KeyboardInterrupt
 
 
 def test_ctrl_c_gives_a_finalised_file(tmp_path):

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import rerun as rr
+from sinks import Interrupt
 
 from tether_viz import recording, simulate
 from tether_viz.record import channels as C
@@ -100,21 +101,6 @@ def test_file_grows_during_the_run(run):
 def test_blueprint_builds():
     bp = blueprint()
     assert bp is not None
-
-
-class Interrupt:
-    def __init__(self, n):
-        self.n, self.seen = n, 0
-
-    def start(self, sc): pass
-    def event(self, e): pass
-    def finish(self, r): pass
-    def close(self): pass
-
-    def sample(self, s):
-        self.seen += 1
-        if self.seen == self.n:
-            raise KeyboardInterrupt
 
 
 def test_ctrl_c_gives_a_finalised_file(tmp_path):
