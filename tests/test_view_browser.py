@@ -5,6 +5,7 @@ import os
 import re
 import shutil
 import socket
+import signal
 import subprocess
 import sys
 import time
@@ -209,7 +210,8 @@ def test_rerun_web_viewer(browser, tmp_path):
     web, grpc = _free_port(), _free_port()
     log = open(tmp_path / "rerun.log", "wb")
     proc = subprocess.Popen([rerun, "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port", str(web),
-                             "--port", str(grpc), str(rrd)], stdout=log, stderr=subprocess.STDOUT)
+                             "--port", str(grpc), str(rrd)], stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)  # its own group: the wrapper starts the viewer binary as a child
     try:
         page = browser.new_page(viewport={"width": 900, "height": 600})
         url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
@@ -234,9 +236,9 @@ def test_rerun_web_viewer(browser, tmp_path):
         assert _not_background(shot) > 0.05
         page.close()
     finally:
-        proc.terminate()
+        os.killpg(proc.pid, signal.SIGTERM)  # the whole group, not only the wrapper
         try:
             proc.wait(10)
         except subprocess.TimeoutExpired:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)
         log.close()

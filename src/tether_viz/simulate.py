@@ -286,19 +286,19 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
             run.emit(phase, next_k * step, sol(next_k * step))
             next_k += 1
         if heating:
-            _track_peak(run, chain, t_old, t_end, sol)
+            _track_peak(run, chain, t_old, t_end, sol, solver.y if stop is None else sol(t_end))
         if stop:
             return stop[0], stop[1], sol(stop[1])
         if solver.status == "finished":
             return "time limit", t_new, solver.y
 
 
-def _track_peak(run: _Run, chain: ch.Chain, t_old: float, t_end: float, sol):
+def _track_peak(run: _Run, chain: ch.Chain, t_old: float, t_end: float, sol, y_end: np.ndarray):
     """Keep the dense outputs of the two steps around the largest step-end heat flux seen so far.
 
     The peak lies in the step that ends at the largest step-end value or in the step after it.
     """
-    q_end = float(capsule_heat_flux(chain, run.scenario.nose_radius, sol(t_end)))
+    q_end = float(capsule_heat_flux(chain, run.scenario.nose_radius, y_end))
     step = (t_old, t_end, sol)
     if q_end > run.peak_q:
         run.peak_q, run.peak_window, run.peak_pending = q_end, [step], True

@@ -254,12 +254,12 @@ def evaluate(chain: Chain, y: np.ndarray) -> Forces:
     """
     if chain.kernel_args is None:
         return reference_evaluate(chain, y)
-    out, tension, x, z, vx, vz, ax, az, d = chain_compiled.evaluate(y, *chain.kernel_args)
+    out, tension, r, v, acc, d = chain_compiled.evaluate(y, *chain.kernel_args)
     n2 = chain.links + 2
     tether_force = (np.array([tension[0] * np.cos(y[1] + y[2]) + d[6], tension[0] * np.sin(y[1] + y[2]) + d[7]])
                     if chain.links else np.zeros(2))
-    return Forces(np.stack([x, z], 1), np.stack([vx, vz], 1), out[n2:], tension, np.stack([ax, az], 1),
-                  d[:2].copy(), tether_force, float(d[2]), float(d[3]), float(d[4]), float(d[5]))
+    return Forces(r, v, out[n2:], tension, acc, d[:2].copy(), tether_force, float(d[2]), float(d[3]), float(d[4]),
+                  float(d[5]))
 
 
 def reference_evaluate(chain: Chain, y: np.ndarray) -> Forces:

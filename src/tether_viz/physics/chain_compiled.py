@@ -46,7 +46,7 @@ def derivatives(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsu
 def evaluate(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsule_area, capsule_cd,
              cd_scale, tether_diameter, skin_friction, quad_s, quad_w, intercept, slope, inv_step, scale,
              vacuum):
-    """ẏ and what the samples need: (ẏ, tensions (N,), node x, y, vx, vy, ax, ay (N+1,) each,
+    """ẏ and what the samples need: (ẏ, tensions (N,), node positions, velocities, accelerations (N+1, 2),
     capsule diagnostics [drag x, drag y, density, Knudsen, C_D, relative speed, link-1 drag share x, y])."""
     n = masses.shape[0] - 1
     diag_out = np.zeros(8)
@@ -147,8 +147,12 @@ def evaluate(y, masses, ell, mu, earth_radius, omega, capsule_diameter, capsule_
     out[n + 2] = ax0 * c + az0 * s + radius * theta_dot * theta_dot
     theta_dd = (az0 * c - ax0 * s - 2.0 * radius_dot * theta_dot) / radius
     out[n + 3] = theta_dd
-    ax = fx * inv_m
-    az = fz * inv_m
+    r = np.empty((n + 1, 2))
+    v = np.empty((n + 1, 2))
+    a = np.empty((n + 1, 2))
+    for i in range(n + 1):
+        r[i, 0], r[i, 1], v[i, 0], v[i, 1] = x[i], z[i], vx[i], vz[i]
+        a[i, 0], a[i, 1] = fx[i] * inv_m[i], fz[i] * inv_m[i]
     for j in range(n):
-        out[n + 4 + j] = ((az[j + 1] - az[j]) * ux[j] - (ax[j + 1] - ax[j]) * uz[j]) / ell - theta_dd
-    return out, tensions, x, z, vx, vz, ax, az, diag_out
+        out[n + 4 + j] = ((a[j + 1, 1] - a[j, 1]) * ux[j] - (a[j + 1, 0] - a[j, 0]) * uz[j]) / ell - theta_dd
+    return out, tensions, r, v, a, diag_out
