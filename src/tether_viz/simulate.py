@@ -391,8 +391,8 @@ def _simulate(scenario: Scenario, sinks: tuple) -> Result:
 
 
 def _lowest_node_radius(chain: ch.Chain, y: np.ndarray) -> float:
-    r, *_ = ch.node_states(chain, y)
-    return float(np.sqrt(np.min(np.einsum("ik,ik->i", r, r))))
+    """Distance (m) from Earth's centre of the lowest node."""
+    return float(np.min(np.abs(ch.node_positions(chain, y))))
 
 
 def _finish(run: _Run, reentry: _Phase, stop: str, t_stop: float, y_stop, release: dict) -> Result:

@@ -156,6 +156,11 @@ def _complex_state(chain: Chain, y: np.ndarray):
     return z, w, u, phi_dot
 
 
+def node_positions(chain: Chain, y: np.ndarray) -> np.ndarray:
+    """Node positions (N+1,) as complex numbers x + iy (m)."""
+    return _complex_state(chain, y)[0]
+
+
 def node_states(chain: Chain, y: np.ndarray):
     """Return node positions r, velocities v (N+1, 2), link unit vectors u, normals u⊥ (N, 2), φ̇ (N,)."""
     z, w, u, phi_dot = _complex_state(chain, y)
