@@ -19,12 +19,14 @@ from tether_viz.physics import atmosphere as atm
 # The package __init__ imports the whole simulator; time this module's own import (table build
 # included) by loading its file directly, after numpy.
 IMPORT_SNIPPET = """
-import importlib.util, time
+import importlib.util, sys, time
 import numpy
 import tether_viz.physics.atmosphere as installed
 spec = importlib.util.spec_from_file_location("atmosphere_copy", installed.__file__)
+copy = importlib.util.module_from_spec(spec)
+sys.modules["atmosphere_copy"] = copy  # its dataclasses look their module up
 t0 = time.perf_counter()
-spec.loader.exec_module(importlib.util.module_from_spec(spec))
+spec.loader.exec_module(copy)
 print(time.perf_counter() - t0)
 """
 
