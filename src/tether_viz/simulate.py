@@ -274,7 +274,7 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
         stop = None
         for name, g in events.items():
             g_new = g(solver.y)
-            if np.sign(g_new) != np.sign(g_old[name]) and g_new != 0 or g_new == 0 != g_old[name]:
+            if g_old[name] != 0 and np.sign(g_new) != np.sign(g_old[name]):  # crossed, or reached, zero
                 t_ev = brentq(lambda t: g(sol(t)), t_old, t_new, xtol=1e-9, rtol=1e-13)
                 if stop is None or t_ev < stop[1]:
                     stop = (name, t_ev)
