@@ -12,7 +12,9 @@ Two forms of the same equations are here:
   They are the reference (cross-checked against sympy.physics.mechanics in the tests) and cost O(N²)–O(N³).
 * ``derivatives`` solves the same equations in O(N): Newton's law for each node with the link tensions
   as unknowns, whose rigid-link constraints form a tridiagonal system (LAPACK ``gtsv``), then maps the
-  node accelerations back to ``q̈``. It also yields each link's tension.
+  node accelerations back to ``q̈``. It also yields each link's tension. ``derivatives`` and ``evaluate``
+  run the compiled form of ``chain_compiled`` when the atmosphere offers a lookup table; their numpy
+  forms ``reference_derivatives`` and ``reference_evaluate`` are what it is tested against.
 
 Forces: Newtonian gravity on every node; drag on the capsule (eq. 13) and along every link (eqs. 17–21)
 relative to an atmosphere rotating with Earth at Ω. A link's drag is integrated over the link by a
@@ -39,9 +41,10 @@ class Chain:
 
     masses: (N+1,) node masses (kg), node 0 the capsule. link_length: ℓ (m). mu: μ (m³/s²).
     earth_radius (m) and rotation Ω (rad/s) of the atmosphere. atmosphere: an object with
-    ``properties(altitude) -> (density, temperature, mean_free_path)``. capsule_diameter and
-    capsule_cd (None: Knudsen bridging) set the capsule's drag; tether_diameter and skin_friction
-    the links'; quad_s, quad_w: quadrature abscissae (fractions of ℓ) and weights (sum 1).
+    ``properties(altitude) -> (density, temperature, mean_free_path)``. capsule_diameter, capsule_cd
+    (None: Knudsen bridging) and capsule_cd_scale (a factor on it) set the capsule's drag;
+    tether_diameter and skin_friction the links'; quad_s, quad_w: quadrature abscissae (fractions of
+    ℓ) and weights (sum 1).
     """
 
     masses: np.ndarray
