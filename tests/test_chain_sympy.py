@@ -290,7 +290,7 @@ def test_bare_capsule_is_two_body_plus_drag(capsule_cd):
         mass, diameter = rng.uniform(100.0, 5000.0), rng.uniform(1.0, 3.0)
         chain = make_chain([mass], 1.0, atm, capsule_cd=capsule_cd, capsule_diameter=diameter)
         q, qd = random_state(rng, 0)
-        (radius, theta), (radius_dot, theta_dot) = q, qd
+        (radius, _), (radius_dot, theta_dot) = q, qd
         h = radius - RE
         rho = atm.rho0 * math.exp(-h / atm.scale_height)
         cd = bridging_cd(atm.lam0 * math.exp(h / atm.scale_height) / diameter) if capsule_cd is None else capsule_cd

@@ -4,6 +4,10 @@ import math
 
 import numpy as np
 
+from tether_viz.constants import END_ALTITUDE_KM
+
+HYPERSONIC_BOTTOM_M = END_ALTITUDE_KM * 1e3
+"""Lower end of the hypersonic range ℋ for β_equiv (m); paper Appendix B ("altitudes ≳ 25 km")."""
 HYPERSONIC_TOP_M = 120e3
 """Upper end of the hypersonic range ℋ for β_equiv (m): the conventional entry interface. The paper's
 Appendix B names only the lower end (≈ 25 km); docs/modelling.md shows how β_equiv moves with this choice."""
@@ -20,7 +24,7 @@ def equivalent_drag_area(density, relative_speed, capsule_drag, tether_drag):
 
 
 def beta_equiv(capsule_mass, altitude, density, relative_speed, capsule_drag, tether_drag,
-               low=25e3, high=HYPERSONIC_TOP_M):
+               low=HYPERSONIC_BOTTOM_M, high=HYPERSONIC_TOP_M):
     """Equivalent ballistic coefficient m_c / (C_D S)|equiv (kg/m²), eqs. (B6)–(B7).
 
     (C_D S)|equiv is the mean of eq. (B5) over capsule altitude in [low, high] (m), integrated in R by

@@ -5,10 +5,9 @@ EARTH_MU_M3_S2 = 3.986004418e14
 """Earth's gravitational parameter (m³/s²); IERS Conventions (2010), Table 1.1 (EGM2008/WGS 84 value)."""
 EARTH_MEAN_RADIUS_KM = 6371.0
 """Earth's mean radius (km); IUGG mean radius R1 (Moritz, Geodetic Reference System 1980), rounded to 1 km.
-The paper does not state its radius; this is the one that reproduces its Table 2 release speeds
+The paper does not state its radius; this is the one that reproduces its Table 2 release speeds;
+the WGS 84 equatorial radius, 6378.137 km (NIMA TR8350.2, Table 3.1), gives them 4 m/s lower
 (docs/modelling.md)."""
-EARTH_EQUATORIAL_RADIUS_KM = 6378.137
-"""WGS 84 equatorial radius (km); NIMA TR8350.2 (2000), Table 3.1."""
 EARTH_ROTATION_RAD_S = 7.2921159e-5
 """Earth's mean angular velocity (rad/s); IERS Conventions (2010), Table 1.1 / WGS 84."""
 

@@ -422,7 +422,7 @@ def _summary(run: _Run, stop: str, reason: str, release: dict, peak) -> MappingP
               ("altitude", "density", "relative_speed", "drag", "tether_drag", "t")}
     beta = analysis.beta_equiv(scenario.capsule_mass, series["altitude"], series["density"],
                                series["relative_speed"], series["drag"], series["tether_drag"],
-                               low=max(scenario.end_altitude, 25e3)) if reentry else None
+                               low=max(scenario.end_altitude, analysis.HYPERSONIC_BOTTOM_M)) if reentry else None
     safety = analysis.tether_safety(np.array([s.tension for s in reentry]), series["t"], scenario.tether_diameter,
                                     scenario.tensile_strength) if reentry and scenario.links else (None,) * 4
     out = {

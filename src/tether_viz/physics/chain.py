@@ -77,7 +77,6 @@ class Chain:
             "inverse_knudsen_lengths": 1.0 / np.concatenate(
                 ([self.capsule_diameter], np.full(points, self.tether_diameter or 1.0))),
             "minus_mu_m": -self.mu * np.asarray(self.masses, float),
-            "capsule_drag_factor": -0.5 * np.pi * self.capsule_diameter**2 / 4.0,  # −½ S_c
             # eq. (21): dF/dξ = −½ ρ d (C_D |w⊥| + π C_f |w∥|) w, integrated with weights ℓ w_p
             "link_drag_factor": -0.5 * self.tether_diameter * self.link_length * np.asarray(self.quad_w),
             "friction_factor": np.pi * self.skin_friction,
@@ -196,7 +195,7 @@ def _external_forces(chain: Chain, z, w, u):
     wc = complex(wind[0])
     speed_c = abs(wc)
     cd_c = (float(cd[0]) if chain.capsule_cd is None else chain.capsule_cd) * chain.capsule_cd_scale
-    drag_c = (chain.capsule_drag_factor * float(density[0]) * cd_c * speed_c) * wc
+    drag_c = (-0.5 * chain.capsule_area * float(density[0]) * cd_c * speed_c) * wc
     force[0] += drag_c
 
     if n:
