@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from tether_viz.record import channels as C
+from tether_viz.record.columns import stack
 from tether_viz.result import Event, Result, Sample, build_result
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -254,24 +255,17 @@ def _load_mcap(path: Path, salvage_: bool) -> Recording:
 
 
 def _topics(samples: list[Sample], scenario) -> dict:
-    """The /capsule/state and /station/state fields of the samples, each an array over time."""
-    return {"capsule": _columns([C.capsule_state(s) for s in samples]),
-            "station": _columns([C.station_state(s, scenario.earth_radius) for s in samples])}
+    """The /capsule/state and /station/state fields of the samples, each an array over time (vectors a list over
+    time of [x, y, z] or None)."""
+    if not samples:
+        return {"capsule": {}, "station": {}}
+    c = stack(samples)
+    return {"capsule": _arrays(C.capsule_state(c)), "station": _arrays(C.station_state(c, scenario.earth_radius))}
 
 
-def _columns(rows: list[dict]) -> dict:
-    if not rows:
-        return {}
-    out = {}
-    for k in rows[0]:
-        vals = [r.get(k) for r in rows]
-        if all(isinstance(v, str) for v in vals):
-            out[k] = np.array(vals)
-        elif all(v is None or isinstance(v, (int, float)) for v in vals):
-            out[k] = np.array([math.nan if v is None else v for v in vals], float)
-        else:
-            out[k] = vals  # vectors: a list per time
-    return out
+def _arrays(fields_: dict) -> dict:
+    return {k: C.vector_rows(v) if k in C.VECTOR_FIELDS else v if v.dtype.kind == "U" else np.asarray(v, float)
+            for k, v in fields_.items()}
 
 
 # --- Rerun ------------------------------------------------------------------------------------------------

@@ -1,7 +1,8 @@
 """Names shared by the recorders, the reader (tether_viz.recording) and the tests.
 
-MCAP topics and their message fields, Rerun entity paths, the recording metadata, and the per-sample
-message builders (one place that says how a Sample becomes logged values).
+MCAP topics and their message fields, Rerun entity paths, the recording metadata, and the message
+builders (one place that says how samples become logged values), which take a batch of samples
+stacked into columns (``record.columns.stack``) and give each field over the batch.
 """
 
 import json
@@ -9,7 +10,6 @@ import math
 
 import numpy as np
 
-from tether_viz import globe
 from tether_viz import palette
 
 FORMAT = "tether_viz.recording"
@@ -26,10 +26,9 @@ METADATA_NAME = "tether_viz"
 KM = 1e-3
 """Scene unit: positions in both 3-D scenes are in kilometres in the inertial frame, origin at the Earth's centre."""
 
-"""Altitude of the drawn atmosphere shell: the conventional entry interface, where drag and heating start to matter."""
-
-MCAP_CHUNK_SIZE = 64 * 1024
-"""Uncompressed bytes per MCAP chunk: a killed writer loses at most one open chunk (about 10-20 steps)."""
+MCAP_CHUNK_SIZE = 256 * 1024
+"""Uncompressed bytes per MCAP chunk: a killed writer loses at most one open chunk (about 25 samples at N = 4,
+10 kB each). Larger chunks compress better: 256 KiB gives a 13 % smaller file than 64 KiB, and 1 MiB 1 % more."""
 
 RRD_FLUSH_EVERY = 250
 """Samples buffered by the Rerun recorder before they are sent as columns and flushed to disk."""
@@ -168,7 +167,7 @@ E_STATION = "/world/station"
 E_STATION_TRAIL = "/world/station/trail"
 E_SERIES = "/series"                     # /series/<name>: Scalars
 E_PROFILE_LAYERS = "/profile/layers"     # Scalars, one series per layer interface
-E_PROFILE_HEATMAP = "/profile/heatmap"   # Tensor depth x time, static, re-logged at each flush
+E_PROFILE_HEATMAP = "/profile/heatmap"   # Tensor depth x time, static, re-logged every few flushes
 E_PROFILE_CURRENT = "/profile/current"   # BarChart, decimated steps
 E_EVENTS = "/events"                     # TextLog at each event
 E_DATA = "/data"                         # /data/<Sample field>: Scalars, exact SI copies for recording.load
@@ -201,22 +200,37 @@ def object_schema(title: str, fields: dict) -> dict:
             "properties": {k: {**kind, "description": d} for k, (kind, d) in fields.items()}}
 
 
-def xyz_km(r) -> list:
-    """A position (m), (2,) in the orbit plane or (3,), as [x, y, z] in km; None if not finite."""
-    v = xyz(r)
-    return None if v is None else [c * KM for c in v]
+def vectors(a) -> np.ndarray:
+    """Vectors (n, 2) in the orbit plane or (n, 3) as (n, 3) floats (z = 0 for the plane)."""
+    a = np.asarray(a, float)
+    return a if a.shape[-1] == 3 else np.concatenate([a, np.zeros(a.shape[:-1] + (1,))], axis=-1)
 
 
-def xyz(v) -> list:
-    """A vector, (2,) in the orbit plane or (3,), as [x, y, z] (z = 0 for the plane); None if not finite."""
-    out = [float(c) for c in v] + [0.0] * (3 - len(v))
-    return out if all(math.isfinite(c) for c in out) else None
+def vector_rows(a) -> list:
+    """Rows of vectors (n, 3) as [x, y, z] lists, None for a row that is not finite (JSON null)."""
+    rows = a.tolist()
+    for i in np.flatnonzero(~np.isfinite(a).all(axis=1)).tolist():
+        rows[i] = None
+    return rows
 
 
-def attached_links(s) -> int:
-    """Links still attached to the capsule: the leading run of unbroken links."""
-    broken = np.asarray(s.link_broken, bool)
-    return int(np.argmax(broken)) if broken.any() else len(broken)
+VECTOR_FIELDS = ("position_km", "velocity_m_s")
+"""The fields of /capsule/state and /station/state that are [x, y, z] (null when not finite)."""
+
+
+def json_lists(columns: dict) -> list[list]:
+    """Each field of ``{field: array over the batch}`` as a list over the batch, ready for JSON (numbers as they
+    are: the JSON encoder writes NaN and ±inf as null; a vector that is not finite as null)."""
+    return [vector_rows(v) if k in VECTOR_FIELDS else v.tolist() if isinstance(v, np.ndarray) else v
+            for k, v in columns.items()]
+
+
+def attached_links(link_broken) -> np.ndarray:
+    """Links still attached to the capsule (n,) from link_broken (n, N): the leading run of unbroken links."""
+    broken = np.asarray(link_broken, bool)
+    if broken.shape[1] == 0:
+        return np.zeros(len(broken), int)
+    return np.where(broken.any(axis=1), np.argmax(broken, axis=1), broken.shape[1])
 
 
 def ground_point_km(latitude, longitude, earth_radius: float) -> np.ndarray:
@@ -226,66 +240,80 @@ def ground_point_km(latitude, longitude, earth_radius: float) -> np.ndarray:
     return np.stack((r * np.cos(lat) * np.cos(lon), r * np.cos(lat) * np.sin(lon), r * np.sin(lat)), -1).astype(np.float32)
 
 
-def capsule_state(s) -> dict:
-    """The /capsule/state message of a sample (floats as they are: the JSON encoder writes NaN and ±inf as null)."""
-    k = attached_links(s)
+def _attached_max(values, k) -> np.ndarray:
+    """The largest of each row's first k[i] values (n, N); NaN where none is attached."""
+    if values.shape[1] == 0:
+        return np.full(len(values), math.nan)
+    attached = np.arange(values.shape[1]) < k[:, None]
+    return np.where(k > 0, np.where(attached, values, -np.inf).max(axis=1), math.nan)
+
+
+def capsule_state(c) -> dict:
+    """The /capsule/state fields of a batch (``columns.stack``), each an array over it (vectors (n, 3); NaN where
+    the message has null)."""
+    k = attached_links(c["link_broken"])
+    tension = c["tension"]
     return {
-        "t_s": s.t,
-        "phase": s.phase,
-        "position_km": xyz_km(s.nodes_r[0]),
-        "velocity_m_s": xyz(s.nodes_v[0]),
-        "altitude_km": s.altitude * KM,
-        "latitude_deg": math.degrees(s.latitude),
-        "longitude_deg": math.degrees(s.longitude),
-        "speed_m_s": s.speed,
-        "relative_speed_m_s": s.relative_speed,
-        "flight_path_angle_deg": math.degrees(s.flight_path_angle),
-        "drag_N": s.drag,
-        "tether_force_N": s.tether_force,
-        "knudsen": s.knudsen,
-        "cd": s.cd,
-        "heat_flux_W_m2": s.heat_flux,
-        "surface_temperature_K": s.surface_temperature,
-        "back_face_temperature_K": s.back_face_temperature,
-        "max_tension_N": float(s.tension.max()) if len(s.tension) else 0.0,
-        "energy_J": s.energy,
-        "angular_momentum_kg_m2_s": s.angular_momentum,
-        "absorbed_heat_J_m2": s.absorbed_heat,
-        "radiated_heat_J_m2": s.radiated_heat,
+        "t_s": c["t"],
+        "phase": c["phase"],
+        "position_km": vectors(c["nodes_r"][:, 0]) * KM,
+        "velocity_m_s": vectors(c["nodes_v"][:, 0]),
+        "altitude_km": c["altitude"] * KM,
+        "latitude_deg": np.degrees(c["latitude"]),
+        "longitude_deg": np.degrees(c["longitude"]),
+        "speed_m_s": c["speed"],
+        "relative_speed_m_s": c["relative_speed"],
+        "flight_path_angle_deg": np.degrees(c["flight_path_angle"]),
+        "drag_N": c["drag"],
+        "tether_force_N": c["tether_force"],
+        "knudsen": c["knudsen"],
+        "cd": c["cd"],
+        "heat_flux_W_m2": c["heat_flux"],
+        "surface_temperature_K": c["temperature"][:, 0],
+        "back_face_temperature_K": c["temperature"][:, -1],
+        "max_tension_N": tension.max(axis=1) if tension.shape[1] else np.zeros(len(tension)),
+        "energy_J": c["energy"],
+        "angular_momentum_kg_m2_s": c["angular_momentum"],
+        "absorbed_heat_J_m2": c["absorbed_heat"],
+        "radiated_heat_J_m2": c["radiated_heat"],
         "tether_links_attached": k,
-        "max_tether_temperature_K": float(s.tether_temperature[:k].max()) if k else math.nan,
-        "max_tether_strength_use": float(s.tether_strength_use[:k].max()) if k else math.nan,
+        "max_tether_temperature_K": _attached_max(c["tether_temperature"], k),
+        "max_tether_strength_use": _attached_max(c["tether_strength_use"], k),
     }
 
 
-def station_state(s, earth_radius: float) -> dict:
-    """The /station/state message of a sample."""
-    r = xyz(s.station_r)
+def station_state(c, earth_radius: float) -> dict:
+    """The /station/state fields of a batch, each an array over it (vectors (n, 3); NaN where the message has
+    null)."""
+    r = vectors(c["station_r"])
+    swing = (c["phase"] == "swing") & (c["q"].shape[1] > 2)
+    q2 = c["q"][:, 2] if c["q"].shape[1] > 2 else np.zeros(len(r))
     return {
-        "t_s": s.t,
-        "phase": s.phase,
-        "swing_angle_deg": math.degrees(float(s.q[2])) if s.phase == "swing" and len(s.q) > 2 else None,
-        "position_km": None if r is None else [c * KM for c in r],
-        "velocity_m_s": xyz(s.station_v),
-        "altitude_km": None if r is None else (math.hypot(*r) - earth_radius) * KM,
+        "t_s": c["t"],
+        "phase": c["phase"],
+        "swing_angle_deg": np.where(swing, np.degrees(q2), math.nan),
+        "position_km": r * KM,
+        "velocity_m_s": vectors(c["station_v"]),
+        "altitude_km": (np.array([math.hypot(*p) for p in r.tolist()]) - earth_radius) * KM,
     }
 
 
-def tether_links(s) -> dict:
-    """The /tether/links message of a sample (non-finite numbers are written as null, see TETHER_FIELDS)."""
-    nodes = globe.as_km3(s.nodes_r)
-    nodes[np.isnan(nodes[:, 0]), 2] = np.nan  # a mass gone with a broken link: all of it null
+def tether_links(c) -> dict:
+    """The /tether/links fields of a batch, each an array over it (NaN where the message has null)."""
+    nodes = vectors(c["nodes_r"]) * KM
+    nodes[np.isnan(nodes[..., 0]), 2] = np.nan  # a mass gone with a broken link: all of it null
+    n, links = c["tension"].shape
     return {
-        "t_s": s.t,
-        "links": int(len(s.tension)),
-        "attached": attached_links(s),
-        "nodes_km": nodes.tolist(),
-        "angles_deg": np.degrees(np.asarray(s.q[2:], float)).tolist(),
-        "tension_N": np.asarray(s.tension, float).tolist(),
-        "temperature_K": np.asarray(s.tether_temperature, float).tolist(),
-        "load_N": np.asarray(s.tether_load, float).tolist(),
-        "strength_use": np.asarray(s.tether_strength_use, float).tolist(),
-        "broken": np.asarray(s.link_broken, bool).tolist(),
+        "t_s": c["t"],
+        "links": [links] * n,
+        "attached": attached_links(c["link_broken"]),
+        "nodes_km": nodes,
+        "angles_deg": np.degrees(c["q"][:, 2:]),
+        "tension_N": c["tension"],
+        "temperature_K": c["tether_temperature"],
+        "load_N": c["tether_load"],
+        "strength_use": c["tether_strength_use"],
+        "broken": c["link_broken"],
     }
 
 
@@ -299,21 +327,20 @@ def summary_record(summary) -> dict:
     return out
 
 
-def sample_record(s) -> dict:
-    """Every Sample field in SI units, arrays as (nested) lists; non-finite numbers as "nan", "inf", "-inf"."""
-    out = dict(vars(s))
-    arrays = [(k, v) for k, v in out.items() if isinstance(v, np.ndarray)]
-    floats = [v.ravel() for _, v in arrays if v.dtype.kind == "f"]
-    finite = not floats or math.isfinite(np.concatenate(floats).sum())  # False: some NaN or inf (or an overflow)
-    for name, value in arrays:
-        if not finite and value.dtype.kind == "f" and not np.isfinite(value).all():
-            bad = ~np.isfinite(value)
-            value = value.astype(object)
-            value[bad] = [str(x) for x in value[bad]]
-        out[name] = value.tolist()
-    for name, value in out.items():
-        if isinstance(value, float) and not math.isfinite(value):
-            out[name] = str(value)
+def sample_record(c) -> dict:
+    """Every Sample field of a batch in SI units, a list over it (arrays as nested lists; non-finite numbers as
+    "nan", "inf", "-inf"): the /sample messages."""
+    out = {}
+    for name, value in c.items():
+        rows = value.tolist()
+        if value.dtype.kind == "f":
+            for index in zip(*np.nonzero(~np.isfinite(value))):
+                *outer, last = index
+                row = rows
+                for i in outer:
+                    row = row[i]
+                row[last] = str(row[last])
+        out[name] = rows
     return out
 
 

@@ -2,7 +2,8 @@
 
 Samples are buffered and sent with the columnar ``send_columns`` every ``flush_every`` samples and at
 the end (about 80x cheaper than per-step ``log``), then flushed to disk, so the file grows as the run
-goes and a killed run loses at most the unflushed batch.
+goes and a killed run loses at most the unflushed batch. ``write(columns)`` takes samples already
+stacked into columns (``record.columns``), as ``record.process.RecorderProcess`` hands them over.
 
 Scene: kilometres in the inertial frame, origin at the Earth's centre (float32 in km is good to
 ~0.5 m at Earth's radius, and the viewer's camera and point radii behave). The Earth is a true-scale
@@ -14,12 +15,12 @@ Exact SI copies of every Sample field are kept as Scalars under ``/data/<field>`
 
 Temperature profile: a few layer-interface series (surface, each interface, back face) as time series
 read best next to the other plots and are fully columnar; a depth x time heat map (a Tensor resampled
-evenly in depth and time from the entry interface on, re-logged statically at each flush) gives the
-overview; a decimated BarChart of the current profile can be scrubbed with the time cursor.
+evenly in depth and time from the entry interface on, re-logged statically every ``HEATMAP_EVERY``
+flushes and at the end) gives the overview; a decimated BarChart of the current profile (sent as
+columns too) can be scrubbed with the time cursor.
 """
 
 import json
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,8 @@ import rerun.blueprint as rrb
 from tether_viz import globe
 from tether_viz.palette import link_rgb
 from tether_viz.record import channels as C
-from tether_viz.result import Sample
+from tether_viz.record.columns import Buffer, length
+from tether_viz.result import SERIES
 
 if not rr.__version__.startswith(C.RERUN_SDK_PIN + "."):  # pragma: no cover
     raise ImportError(f"tether_viz's .rrd layout needs rerun-sdk {C.RERUN_SDK_PIN}.*, found {rr.__version__}")
@@ -41,7 +43,9 @@ HEATMAP_GAMMA = 0.5     # colour of ((T - min) / (max - min)) ** gamma: the soak
 TRAIL_POINTS = 120      # points in a trail
 TRAIL_SPACING_S = 10.0  # seconds between trail points
 BAR_EVERY_S = 10.0      # seconds between current-profile bar charts
+HEATMAP_EVERY = 4       # flushes between re-logs of the heat map (and at the end): each costs ~2 ms and ~0.3 MB
 _STRIP_TYPE = rr.components.LineStrip3DBatch([]).as_arrow_array().type
+_TENSOR_TYPE = rr.components.TensorDataBatch(np.zeros(1)).as_arrow_array().type
 
 
 TETHER_SERIES = ("max_tether_temperature_K", "max_tether_strength_use")  # plotted only when there is a tether
@@ -102,6 +106,23 @@ def strips(points, lengths) -> pa.Array:
     return pa.ListArray.from_arrays(pa.array(offsets), values, type=_STRIP_TYPE)
 
 
+def bar_charts(values) -> pa.Array:
+    """A TensorData batch: one 1-D float64 tensor a row of ``values`` (n, k), as one Arrow array (rerun-sdk's own
+    conversion takes one tensor at a time, about 0.5 ms each)."""
+    n, k = values.shape
+    union = _TENSOR_TYPE.field("buffer").type
+    f64 = [f.name for f in union].index("F64")
+    children = [pa.nulls(0, type=f.type) for f in union]
+    children[f64] = pa.ListArray.from_arrays(pa.array(np.arange(0, n * k + 1, k, dtype=np.int32)),
+                                             pa.array(np.asarray(values, np.float64).ravel()), type=union[f64].type)
+    buffer = pa.Array.from_buffers(union, n, [None, pa.array(np.full(n, union.type_codes[f64], np.int8)).buffers()[1],
+                                              pa.array(np.arange(n, dtype=np.int32)).buffers()[1]], children=children)
+    shape = pa.ListArray.from_arrays(pa.array(np.arange(n + 1, dtype=np.int32)), pa.array(np.full(n, k, np.uint64)),
+                                     type=_TENSOR_TYPE.field("shape").type)
+    return pa.StructArray.from_arrays([shape, pa.nulls(n, _TENSOR_TYPE.field("names").type), buffer],
+                                      fields=list(_TENSOR_TYPE))
+
+
 def trails(history, points, take, show):
     """One trail a row of a batch: the last TRAIL_POINTS of ``history`` (k, 3) and of the batch's ``points``
     (n, 3) where ``take`` (n,) up to that row, then the row's own point where ``show`` (n,).
@@ -139,7 +160,7 @@ class RerunRecorder:
         self.flush_every = max(1, int(flush_every))
         self.recording_id = recording_id
         self.rec = None
-        self.buffer = []
+        self.buffer = Buffer()
         self.n_sent = 0
         self.events = []
 
@@ -164,7 +185,9 @@ class RerunRecorder:
         self.ground = []  # the ground track so far: Earth-fixed points (km) under the capsule
         self.heat_t, self.heat_T = [], []  # the heat map's history: the whole run until the entry interface
         self.heat_range = [np.inf, -np.inf]
+        self.heat_logged = True
         self.entered = False
+        self.flushes = 0
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         rec = self.rec = rr.RecordingStream(C.RERUN_APP_ID, recording_id=self.recording_id)
@@ -211,7 +234,13 @@ class RerunRecorder:
         rec.flush()
 
     def sample(self, s):
-        self.buffer.append(s)
+        self.buffer.add(s)
+        if len(self.buffer) >= self.flush_every:
+            self._send()
+
+    def write(self, columns: dict):
+        """Record a batch of samples stacked into columns."""
+        self.buffer.extend(columns)
         if len(self.buffer) >= self.flush_every:
             self._send()
 
@@ -225,6 +254,7 @@ class RerunRecorder:
 
     def finish(self, result):
         self._send()
+        self._log_heatmap()
         if self.ground:  # the whole ground track, on the turning globe
             self.rec.log(C.E_GROUND_TRACK, rr.LineStrips3D([np.concatenate(self.ground)], colors=[255, 140, 40],
                                                            radii=rr.Radius.ui_points(1.5)), static=True)
@@ -238,8 +268,8 @@ class RerunRecorder:
         if self.rec is None:
             return
         try:
-            if self.buffer:
-                self._send()
+            self._send()
+            self._log_heatmap()
         finally:
             self.rec.flush()
             self.rec.disconnect()
@@ -247,12 +277,12 @@ class RerunRecorder:
 
     # ----------------------------------------------------------------------------------------------------
     def _send(self):
-        batch, self.buffer = self.buffer, []
-        if not batch:
+        c = self.buffer.take()
+        if c is None:
             return
         rec = self.rec
-        n = len(batch)
-        t = np.array([s.t for s in batch])
+        n = length(c)
+        t = c["t"]
         steps = np.arange(self.n_sent, self.n_sent + n)
         self.n_sent += n
         idx = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=t)]
@@ -260,58 +290,48 @@ class RerunRecorder:
 
         def cols(entity, values):  # Scalars, one or more per row
             values = np.asarray(values, float).reshape(n, -1)
-            c = rr.Scalars.columns(scalars=values.ravel())
+            col = rr.Scalars.columns(scalars=values.ravel())
             if values.shape[1] != 1:
-                c = c.partition(np.full(n, values.shape[1]))
-            rec.send_columns(entity, indexes=idx, columns=c)
+                col = col.partition(np.full(n, values.shape[1]))
+            rec.send_columns(entity, indexes=idx, columns=col)
 
         def pad3(xy):  # (..., 2) in the orbit plane or (..., 3) -> (..., 3), km, float32
             return globe.as_km3(xy).astype(np.float32)
 
         # exact copies of every Sample field (shapes recorded once, for the reader)
-        shapes = {}
-        for f in fields(Sample):
-            if f.name == "phase":
-                continue
-            if isinstance(getattr(batch[0], f.name), np.ndarray):
-                arr = np.stack([np.asarray(getattr(s, f.name), float) for s in batch])
-                shapes[f.name] = list(arr.shape[1:])
-                cols(f"{C.E_DATA}/{f.name}", arr.reshape(n, -1))
-            else:
-                shapes[f.name] = []
-                cols(f"{C.E_DATA}/{f.name}", [getattr(s, f.name) for s in batch])
+        phase = np.where(c["phase"] == C.PHASES[1], 1.0, 0.0)
+        for name in SERIES:
+            cols(f"{C.E_DATA}/{name}", phase if name == "phase" else c[name].reshape(n, -1))
         if self.n_sent == n:
+            shapes = {name: list(c[name].shape[1:]) for name in SERIES if name != "phase"}
             rec.log(C.E_DATA, rr.AnyValues(shapes_json=json.dumps(shapes)), static=True)
-        phase = np.array([C.PHASES.index(s.phase) for s in batch], float)
-        cols(f"{C.E_DATA}/phase", phase)
 
         # plots
-        caps = [C.capsule_state(s) for s in batch]
+        caps = C.capsule_state(c)
         for k in self.series:
             if k == "phase":
                 cols(f"{C.E_SERIES}/phase", phase)
             else:  # a gap where the value is not finite (e.g. no strength left: strength in use = inf)
-                v = np.array([c[k] for c in caps], float)
+                v = np.asarray(caps[k], float)
                 cols(f"{C.E_SERIES}/{k}", np.where(np.isfinite(v), v, np.nan))
 
         # 3-D scene
-        theta = np.array([s.earth_angle for s in batch])
+        half = 0.5 * c["earth_angle"]  # about z: quaternion (x, y, z, w) = (0, 0, sin θ/2, cos θ/2)
+        zero = np.zeros(n)
         rec.send_columns(C.E_EARTH, indexes=idx, columns=rr.Transform3D.columns(
-            rotation_axis_angle=[rr.RotationAxisAngle(axis=[0, 0, 1], radians=a) for a in theta]))
-        nodes = pad3(np.stack([s.nodes_r for s in batch]))  # (n, N+1, 3); in the swing the last node is the station
+            quaternion=np.stack([zero, zero, np.sin(half), np.cos(half)], 1)))
+        nodes = pad3(c["nodes_r"])  # (n, N+1, 3); in the swing the last node is the station
         cap = nodes[:, 0]
-        sta = pad3(np.stack([s.station_r for s in batch]))
-        attached = np.arange(nodes.shape[1] - 1) < np.array([C.attached_links(s) for s in batch])[:, None]  # (n, N)
+        sta = pad3(c["station_r"])
+        attached = np.arange(nodes.shape[1] - 1) < caps["tether_links_attached"][:, None]  # (n, N)
         segments = np.stack([nodes[:, :-1], nodes[:, 1:]], 2)[attached]  # (links drawn, 2, 3)
-        colors = link_rgb(np.stack([s.tether_temperature for s in batch])[attached],
-                          np.stack([s.tether_strain for s in batch])[attached], *self.tether_range)
+        colors = link_rgb(c["tether_temperature"][attached], c["tether_strain"][attached], *self.tether_range)
         links = strips(segments.reshape(-1, 3), np.full(len(segments), 2))
         rec.send_columns(C.E_TETHER, indexes=idx,
                          columns=rr.LineStrips3D.columns(strips=links, colors=colors).partition(attached.sum(1)))
         rec.send_columns(C.E_CAPSULE, indexes=idx, columns=rr.Points3D.columns(positions=cap))
         take = steps % self.trail_every == 0
-        ground = C.ground_point_km(np.array([s.latitude for s in batch]), np.array([s.longitude for s in batch]),
-                                   self.scenario.earth_radius)
+        ground = C.ground_point_km(c["latitude"], c["longitude"], self.scenario.earth_radius)
         rec.send_columns(C.E_GROUND_POINT, indexes=idx, columns=rr.Points3D.columns(positions=ground))
         self.ground.append(ground[take])
         ok = np.all(np.isfinite(sta), axis=1)
@@ -326,31 +346,39 @@ class RerunRecorder:
                          columns=rr.LineStrips3D.columns(strips=strips(points, lengths)).partition(np.ones(n, int)))
 
         # temperature profile
-        temps = np.stack([s.temperature for s in batch])
+        temps = c["temperature"]
         rec.send_columns(C.E_PROFILE_LAYERS, indexes=idx, columns=rr.Scalars.columns(
             scalars=temps[:, self.layer_cols].ravel()).partition(np.full(n, len(self.layer_cols))))
-        first = steps[0]
-        for i in range(n):
-            if (first + i) % self.bar_every == 0:
-                rec.set_time("step", sequence=int(steps[i]))
-                rec.set_time("sim_time", duration=float(t[i]))
-                rec.log(C.E_PROFILE_CURRENT, rr.BarChart(temps[i]))
-        rec.reset_time()
+        bars = steps % self.bar_every == 0
+        if bars.any():
+            rec.send_columns(C.E_PROFILE_CURRENT, indexes=[rr.TimeColumn("step", sequence=steps[bars]),
+                                                           rr.TimeColumn("sim_time", duration=t[bars])],
+                             columns=rr.BarChart.columns(values=bar_charts(temps[bars])))
         keep = 0
         if not self.entered:
-            inside = np.flatnonzero(np.array([s.altitude for s in batch]) * km <= globe.ATMOSPHERE_SHELL_KM)
+            inside = np.flatnonzero(c["altitude"] * km <= globe.ATMOSPHERE_SHELL_KM)
             if inside.size:
                 self.entered, keep = True, int(inside[0])
                 self.heat_t, self.heat_T, self.heat_range = [], [], [np.inf, -np.inf]
         self.heat_t.extend(t[keep:].tolist())
         self.heat_T.extend(temps[keep:])
         self.heat_range = [min(self.heat_range[0], temps[keep:].min()), max(self.heat_range[1], temps[keep:].max())]
+        self.heat_logged = False
+        self.flushes += 1
+        if self.flushes % HEATMAP_EVERY == 0:
+            self._log_heatmap()
+        rec.flush()
+
+    def _log_heatmap(self):
+        """Log the heat map of the history so far (static: the last one logged stays), unless it is logged."""
+        if self.heat_logged or not self.heat_t:
+            return
         heat, dd, tt = heatmap(self.heat_t, self.heat_T, self.depth)
         lo, hi = self.heat_range
         dt = (tt[-1] - tt[0]) / max(1, len(tt) - 1)
         window = f" below {globe.ATMOSPHERE_SHELL_KM:.0f} km" if self.entered else ""
         dims = [f"depth 0-{dd[-1] * 1e3:.1f} mm ({(dd[1] - dd[0]) * 1e3:.2f} mm/row)",
                 f"time {tt[0]:.0f}-{tt[-1]:.0f} s{window} ({dt:.1f} s/column)"]
-        rec.log(C.E_PROFILE_HEATMAP, rr.Tensor(heat.astype(np.float32), dim_names=dims,  # a constant map: 1 K wide
-                                               value_range=(lo, max(hi, lo + 1.0))), static=True)
-        rec.flush()
+        self.rec.log(C.E_PROFILE_HEATMAP, rr.Tensor(heat.astype(np.float32), dim_names=dims,  # a constant map: 1 K
+                                                    value_range=(lo, max(hi, lo + 1.0))), static=True)  # wide
+        self.heat_logged = True
