@@ -67,6 +67,7 @@ class Scenario:
     output_step: float
     rtol: float
     method: str
+    stepping: str
     source: str = "<scenario>"
     text: str = ""
     values: MappingProxyType = field(default_factory=lambda: MappingProxyType({}), compare=False)
@@ -291,6 +292,7 @@ def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
         output_step=run["output_step_s"],
         rtol=run["rtol"],
         method=run["method"],
+        stepping=run["stepping"],
         source=source,
         text=text,
         values=MappingProxyType(values),

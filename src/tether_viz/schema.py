@@ -146,6 +146,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "rtol": Key(float, 1e-7, "relative tolerance of the reentry integrator (the swing always uses 1e-10)", 1e-14, 1e-3),
         "method": Key(str, "RK45", "scipy integrator of the reentry (explicit Runge–Kutta: RK45 is the fastest here, "
                       "DOP853 the most accurate at tight tolerances)", choices=("RK45", "DOP853", "LSODA")),
+        "stepping": Key(str, "compiled", "how RK45 and DOP853 step: 'compiled' (scipy's step control ported to numba, "
+                        "hundreds of steps a call) or 'scipy' (scipy's solver a step at a time: the reference); "
+                        "LSODA always steps in scipy", choices=("compiled", "scipy")),
     },
 }
 

@@ -13,12 +13,12 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.integrate import DOP853, LSODA, RK45
 from scipy.optimize import brentq
 
 from tether_viz.physics import chain as ch
 from tether_viz.physics import elastic as el
 from tether_viz.physics import reentry as reentry_lib
+from tether_viz.physics import stepper
 from tether_viz.physics import swing
 from tether_viz.physics.atmosphere import Scaled, atmosphere_model
 from tether_viz.physics.frames import earth_rotation_angle, geocentric
@@ -90,7 +90,6 @@ def reentry_model(scenario: Scenario, chain: ch.Chain):
     return reentry_lib.Elastic(elastic, scenario.links)
 
 
-METHODS = {"RK45": RK45, "DOP853": DOP853, "LSODA": LSODA}
 _NAN3 = np.full(3, np.nan)
 _NAN3.flags.writeable = False
 NRLMSIS_REFRESH_S = 5.0
@@ -226,71 +225,87 @@ def make_sample(scenario: Scenario, phase: _Phase, t: float, y: np.ndarray, stat
     )
 
 
-def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict,
+def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict, stop_test: tuple,
                until: float = math.inf) -> tuple[Stop, str, float, np.ndarray]:
-    """Integrate one phase from (t0, y0) until an event in ``events`` (Stop -> g(y)), a tether break or
-    the time limit.
+    """Integrate one phase from (t0, y0) until an event in ``events`` (Stop -> g(y), g taking a state (n_y,)
+    or states (n_y, n_t)), a tether break or the time limit.
 
-    Emits the samples on the output grid and returns (stop, detail, t, y) at the stop; a break returns
-    Stop.TETHER_BREAK with the crossing in ``run.crossing``, reaching ``until`` (s) Stop.REFRESH.
+    The integrator hands over chunks of steps (``stepper.steps``; stop_test ends a chunk early, as there);
+    each chunk's samples on the output grid, events, tether march, heat-shield steps and peak search are
+    handled together. Returns (stop, detail, t, y) at the stop; a break returns Stop.TETHER_BREAK with the
+    crossing in ``run.crossing``, reaching ``until`` (s) Stop.REFRESH.
     """
     scenario = run.scenario
     run.phase = phase
     model = phase.model
     if phase.name == "swing":  # short and smooth: integrate it tightly, its end is the release state
-        method, rtol = DOP853, SWING_RTOL
+        method, rtol = "DOP853", SWING_RTOL
     else:
-        method, rtol = METHODS[scenario.method], scenario.rtol
+        method, rtol = scenario.method, scenario.rtol
     t_bound = min(scenario.max_time, until)
-    solver = method(model.derivatives, t0, y0, t_bound, rtol=rtol, atol=model.tolerances(y0, rtol))
     step = scenario.output_step
     next_k = int(np.floor(t0 / step)) + 1
-    g_old = {name: g(y0) for name, g in events.items()}
+    g_old = {name: float(g(y0)) for name, g in events.items()}
     reentry = phase.name == "reentry"
     breakable = reentry and scenario.failure == "break"
-    while True:
-        t_old = solver.t
-        try:
-            message = solver.step()
-        except (np.linalg.LinAlgError, FloatingPointError, ValueError) as err:
-            message = str(err)
-            solver.status = "failed"
-        if solver.status == "failed":
-            return Stop.INTEGRATOR_FAILURE, str(message), solver.t, solver.y
-        sol = solver.dense_output()
-        t_new = solver.t
-        # events located inside this step: the earliest one stops the phase
-        stop = None
-        for name, g in events.items():
-            g_new = g(solver.y)
-            if g_old[name] != 0 and np.sign(g_new) != np.sign(g_old[name]):  # crossed, or reached, zero
-                t_ev = brentq(lambda t: g(sol(t)), t_old, t_new, xtol=1e-9, rtol=1e-13)
-                if stop is None or t_ev < stop[1]:
-                    stop = (name, t_ev)
-            g_old[name] = g_new
-        crossing = None
-        if reentry:
-            hist = run.tether.advance(model, t_new, sol, step * np.arange(next_k, np.floor(t_new / step) + 1))
-            if breakable or run.tether.would_break is None:
-                crossing = run.tether.crossing(model, hist, sol)
-            if crossing is not None and stop is not None and crossing.t > stop[1]:
-                crossing = None
-            if breakable and crossing is not None:
-                stop = (Stop.TETHER_BREAK, crossing.t)
-        t_end = stop[1] if stop else t_new
-        if reentry:
-            run.heat.steps.append((t_old, t_new, sol, model))
-            run.tether.commit(model, t_end, sol, hist, crossing)
-        while next_k * step <= t_end:
-            run.emit(phase, next_k * step, sol(next_k * step))
-            next_k += 1
-        if reentry:
-            run.peak.observe(model, t_old, t_end, sol, solver.y if stop is None else sol(t_end))
-        if stop:
-            run.crossing = crossing
-            return stop[0], "", stop[1], sol(stop[1])
-        if solver.status == "finished":
-            return (Stop.REFRESH if t_bound < scenario.max_time else Stop.TIME_LIMIT), "", t_new, solver.y
+    t_last, y_last = t0, y0
+    for chunk, status, message in stepper.steps(model, method, scenario.stepping == "compiled", t0, y0, t_bound,
+                                                rtol, stop_test):
+        if chunk is None:
+            return Stop.INTEGRATOR_FAILURE, message, t_last, y_last
+        ts, ys = chunk.ts, chunk.ys
+        if ts.size > 1:
+            stop = _first_event(events, g_old, chunk)
+            crossing = None
+            if reentry:
+                hist = run.tether.advance(model, ts, chunk, step * np.arange(next_k, np.floor(ts[-1] / step) + 1))
+                if breakable or run.tether.would_break is None:
+                    crossing = run.tether.crossing(model, hist, chunk)
+                if crossing is not None and stop is not None and crossing.t > stop[1]:
+                    crossing = None
+                if breakable and crossing is not None:
+                    stop = (Stop.TETHER_BREAK, crossing.t)
+            t_end = stop[1] if stop else float(ts[-1])
+            if reentry:
+                run.heat.steps.append((float(ts[0]), float(ts[-1]), chunk, model))
+                run.tether.commit(model, t_end, chunk, hist, crossing)
+            while next_k * step <= t_end:
+                run.emit(phase, next_k * step, chunk(next_k * step))
+                next_k += 1
+            if reentry:
+                last = max(int(np.searchsorted(ts, t_end)), 1) if stop else ts.size - 1  # steps 1..last
+                ends = ts[1 : last + 1].copy()
+                states = ys[:, 1 : last + 1].copy()
+                if stop:
+                    ends[-1], states[:, -1] = t_end, chunk(t_end)
+                run.peak.observe_steps(model, ts[:last], ends, chunk, model.heat_flux(scenario.nose_radius, states))
+            if stop:
+                run.crossing = crossing
+                return stop[0], "", stop[1], chunk(stop[1])
+            t_last, y_last = float(ts[-1]), ys[:, -1]
+        if status == stepper.FAILED:
+            return Stop.INTEGRATOR_FAILURE, message, t_last, y_last
+        if status == stepper.FINISHED:
+            return (Stop.REFRESH if t_bound < scenario.max_time else Stop.TIME_LIMIT), "", t_last, y_last
+    raise AssertionError("the integrator ended without a status")  # stepper.steps always ends with one
+
+
+def _first_event(events: dict, g_old: dict, chunk) -> tuple | None:
+    """(Stop, t) of the earliest event whose g changes sign (or reaches zero) over the chunk's steps, located by
+    brentq on the dense output; None. Updates g_old to the values at the chunk's end."""
+    stop = None
+    for name, g in events.items():
+        values = np.atleast_1d(g(chunk.ys)).astype(float)
+        values[0] = g_old[name]
+        before, after = values[:-1], values[1:]
+        hit = np.flatnonzero((before != 0) & (np.sign(after) != np.sign(before)))
+        if hit.size:
+            i = int(hit[0])
+            t_ev = brentq(lambda t: g(chunk(t)), chunk.ts[i], chunk.ts[i + 1], xtol=1e-9, rtol=1e-13)
+            if stop is None or t_ev < stop[1]:
+                stop = (name, t_ev)
+        g_old[name] = float(values[-1])
+    return stop
 
 
 def simulate(scenario: Scenario, sinks=()) -> Result:
@@ -341,7 +356,8 @@ def _simulate(scenario: Scenario, sinks: tuple) -> Result:
             run.emit(phase, 0.0, y0)
             # the capsule starts ahead, α < 0 in its frame, and swings up through α = 0 (the vertical)
             cut = scenario.cut_angle
-            stop, detail, t_stop, y_stop = _integrate(run, phase, 0.0, y0, {Stop.RELEASE: lambda y: y[2] - cut})
+            stop, detail, t_stop, y_stop = _integrate(run, phase, 0.0, y0, {Stop.RELEASE: lambda y: y[2] - cut},
+                                                      (2, cut, 1))
             if stop != Stop.RELEASE:
                 return _finish(run, reentry, stop, detail, t_stop, y_stop, release)
             f = ch.evaluate(dumbbell, y_stop)
@@ -375,7 +391,7 @@ def _simulate(scenario: Scenario, sinks: tuple) -> Result:
             events = {Stop.END_ALTITUDE: lambda y, m=reentry.model: m.capsule_radius(y) - end_radius}
             if reentry.model.links:
                 events[Stop.GROUND] = lambda y, m=reentry.model: m.lowest_radius(y) - scenario.earth_radius
-            stop, detail, t_stop, y_stop = _integrate(run, reentry, t_stop, y_start, events,
+            stop, detail, t_stop, y_stop = _integrate(run, reentry, t_stop, y_start, events, (-1, end_radius, -1),
                                                       t_stop + air.refresh_s if air.refreshed else math.inf)
             if stop == Stop.TETHER_BREAK:
                 reentry, y_start = _break(run, reentry, t_stop, y_stop)

@@ -22,6 +22,10 @@ MAX_DT_S = 0.25
 """Largest step of the temperature march (s); within the heat pulse the integrator's own steps are shorter.
 On the paper's 20 km / 1 mm case the peak tether temperature, the peak loads and the break time agree with a
 0.01 s march within 0.5 K, 0.1 % and 1 ms (tests/test_tether_heating.py)."""
+REFINE_POINTS = 41
+"""Dense-output samples over the two march intervals around a new peak load (``TetherState._refine_loads``): a
+load spike can be shorter than an integrator step. On the paper's 20 km / 1 mm case the peak loads then agree
+with a 0.002 s march within 0.01 % on both steppings (tests/test_tether_heating.py holds 0.1 % against 0.01 s)."""
 
 
 @dataclass(frozen=True)
@@ -107,12 +111,15 @@ class TetherState:
         self.last = self._march(model, y[:, None], np.array([t]), self.temp, self.absorbed, self.radiated)
         self._track(model, self.last, None, lambda _: y)
 
-    def advance(self, model, t_new: float, sol, sample_times: np.ndarray) -> _History:
-        """March from self.t to t_new on the step's dense output ``sol``, through the sample times in the
-        step (so that the samples read exact values); return the step's history."""
-        n = max(1, math.ceil((t_new - self.t) / MAX_DT_S - 1e-9))
-        times = self.t + (t_new - self.t) / n * np.arange(n + 1.0)
-        times[-1] = t_new
+    def advance(self, model, step_ends: np.ndarray, sol, sample_times: np.ndarray) -> _History:
+        """March from self.t over integrator steps ending at step_ends (s; the first is self.t), in intervals of
+        at most MAX_DT_S within each step, on their dense output ``sol``, through the sample times there (so
+        that the samples read exact values); return the history."""
+        edges = np.concatenate(([self.t], step_ends[1:]))
+        spans = np.diff(edges)
+        n = np.maximum(1, np.ceil(spans / MAX_DT_S - 1e-9).astype(int))
+        k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # 0..n_i-1 within step i
+        times = np.append(np.repeat(edges[:-1], n) + np.repeat(spans / n, n) * k, edges[-1])
         if sample_times.size:
             times = np.union1d(times, sample_times)
         return self._march(model, sol(times), times, self.temp, self.absorbed, self.radiated, self._first(model))
@@ -176,7 +183,28 @@ class TetherState:
         self.t = t_end
         self.last = hist
         self._track(model, hist, crossing, sol)
+        self._refine_loads(model, hist, sol)
         return hist
+
+    def _refine_loads(self, model, hist: _History, sol):
+        """Raise the peak tension and loads to their maxima between march points: where a series reaches the
+        run's peak in this march, sample the dense output at REFINE_POINTS over the intervals either side."""
+        if not self.intact or hist.times.size < 2:
+            return
+        rows = set()
+        for series, peak in ((hist.tension.max(axis=1), self.peak_tension), (hist.load[:, 0], self.peak_attachment_load),
+                             (hist.load.max(axis=1), self.peak_load)):
+            i = int(np.argmax(series))
+            if series[i] >= peak:
+                rows.add(i)
+        last = hist.times.size - 1
+        for i in rows:
+            times = np.linspace(hist.times[max(i - 1, 0)], hist.times[min(i + 1, last)], REFINE_POINTS)
+            temp = hist.temp[i]  # the loads do not depend on it
+            one = self._march(model, sol(times), times, temp, temp, temp)
+            self.peak_tension = max(self.peak_tension, float(one.stats[0]))
+            self.peak_attachment_load = max(self.peak_attachment_load, float(one.stats[1]))
+            self.peak_load = max(self.peak_load, float(one.stats[2]))
 
     def _track(self, model, hist: _History, crossing: Crossing | None, state_at):
         if not self.intact:

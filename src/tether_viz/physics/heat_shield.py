@@ -72,14 +72,18 @@ class PeakSearch:
         self.window: list = []  # (t_start, t_end, dense output, model) of the steps around it
         self.pending = False    # the step after the best one is still to come
 
-    def observe(self, model, t_old: float, t_end: float, sol, y_end: np.ndarray):
-        """Take one integrator step [t_old, t_end] (s) with its dense output and end state."""
-        q_end = float(model.heat_flux(self.nose_radius, y_end))
-        step = (t_old, t_end, sol, model)
-        if q_end > self.best:
-            self.best, self.window, self.pending = q_end, [step], True
+    def observe_steps(self, model, starts: np.ndarray, ends: np.ndarray, sol, q_ends: np.ndarray):
+        """Take integrator steps [starts[i], ends[i]] (s) in order, with their dense output and their end heat
+        fluxes (W/m²)."""
+        q_ends = np.atleast_1d(q_ends)
+        j = int(np.argmax(q_ends))  # the first of equal values, as when taken one by one
+        if q_ends[j] > self.best:
+            self.best, self.window = float(q_ends[j]), [(float(starts[j]), float(ends[j]), sol, model)]
+            self.pending = j + 1 == q_ends.size
+            if not self.pending:
+                self.window.append((float(starts[j + 1]), float(ends[j + 1]), sol, model))
         elif self.pending:
-            self.window.append(step)
+            self.window.append((float(starts[0]), float(ends[0]), sol, model))
             self.pending = False
 
     def refine(self):

@@ -14,7 +14,7 @@ import numpy as np
 
 from tether_viz.physics import chain as ch
 from tether_viz.physics import elastic as el
-from tether_viz.physics import elastic_compiled, tether_compiled
+from tether_viz.physics import elastic_compiled, stepper, tether_compiled
 from tether_viz.physics.heating import sutton_graves
 
 
@@ -56,6 +56,11 @@ class Rigid:
     def march(self):
         return tether_compiled.march
 
+    @property
+    def compiled_rhs(self):
+        """(stepper.RIGID, the kernel's arguments), or None for the numpy reference."""
+        return None if self.chain.kernel is None else (stepper.RIGID, self.chain.kernel)
+
     def derivatives(self, t, y):
         return ch.derivatives(t, y, self.chain)
 
@@ -76,8 +81,14 @@ class Rigid:
         density = chain.atmosphere.properties(np.asarray(radius) - chain.earth_radius)[0]
         return sutton_graves(density, np.hypot(radius_dot, w_t), nose_radius)
 
-    def lowest_radius(self, y) -> float:
-        return float(np.min(np.abs(ch.node_positions(self.chain, y))))
+    def lowest_radius(self, y):
+        """The smallest node radius (m): at a state (n_y,) or states (n_y, n_t)."""
+        n = self.links
+        z0 = y[0] * np.exp(1j * y[1])  # the capsule, as x + iy
+        if not n:
+            return np.abs(z0)
+        z = z0 + np.cumsum(self.chain.link_length * np.exp(1j * (y[1] + y[2 : n + 2])), axis=0)
+        return np.minimum(np.abs(z0), np.min(np.abs(z), axis=0))
 
     def node_positions(self, y) -> np.ndarray:
         """(k+1, 3) node positions (m)."""
@@ -129,6 +140,11 @@ class Elastic:
     def march(self):
         return elastic_compiled.march
 
+    @property
+    def compiled_rhs(self):
+        """(stepper.ELASTIC, the kernel's arguments), or None for the numpy reference."""
+        return None if self.chain.kernel is None else (stepper.ELASTIC, self.chain.kernel)
+
     def derivatives(self, t, y):
         return el.derivatives(t, y, self.chain)
 
@@ -138,7 +154,8 @@ class Elastic:
         return rtol * np.concatenate((np.full(r.size, np.linalg.norm(r[0])), np.full(v.size, np.linalg.norm(v[0]))))
 
     def capsule_radius(self, y):
-        return math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+        """(m) at a state (n_y,) or states (n_y, n_t)."""
+        return np.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
 
     def heat_flux(self, nose_radius: float, y):
         """Sutton–Graves heat flux (W/m²) at the capsule, y (n_y,) or (n_y, n_t)."""
@@ -150,9 +167,11 @@ class Elastic:
         density = chain.atmosphere.properties(radius - chain.earth_radius)[0]
         return sutton_graves(density, np.sqrt(np.sum(w * w, axis=0)), nose_radius)
 
-    def lowest_radius(self, y) -> float:
-        r, _ = el.unpack(y)
-        return float(np.min(np.linalg.norm(r, axis=1)))
+    def lowest_radius(self, y):
+        """The smallest node radius (m): at a state (n_y,) or states (n_y, n_t)."""
+        nodes = np.shape(y)[0] // 6
+        r = np.reshape(y[: 3 * nodes], (nodes, 3) + np.shape(y)[1:])
+        return np.min(np.sqrt(np.sum(r * r, axis=1)), axis=0)
 
     def node_positions(self, y) -> np.ndarray:
         return el.unpack(y)[0]
