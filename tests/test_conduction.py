@@ -364,3 +364,27 @@ def test_step_chain_reproduces_march(table1_grid):
     assert constant[0] > constant[1] > T0
     with pytest.raises(ValueError):
         step(table1_grid, u[:-1], 1e6, 1.0, EPS)
+
+
+def test_compiled_march_is_the_reference_step_to_round_off(table1_grid):
+    """``conduction_compiled.march`` (Thomas algorithm) against repeated ``conduction.advance`` (LAPACK dptsv /
+    dpttrs) over the synthetic pulse in 1 s steps and 0.37 s steps: profiles within 1e-9 K, radiated heat
+    within 1e-12 relative; the two solvers differ only in the order of their round-off."""
+    from tether_viz.physics import conduction, conduction_compiled
+
+    grid = table1_grid
+    for dt in (1.0, 0.37):
+        times = np.arange(0.0, 400.0, dt)
+        q = np.interp(times, PULSE_TIMES, PULSE_FLUX)
+        u = np.full(grid.x.size, T0)
+        ref, radiated = [u], []
+        for k in range(times.size - 1):
+            u, rad = conduction.advance(grid, u, q[k], q[k + 1], times[k + 1] - times[k], EPS)
+            ref.append(u)
+            radiated.append(rad)
+        got, got_radiated = conduction_compiled.march(
+            np.full(grid.x.size, T0), times, q, EPS * STEFAN_BOLTZMANN_W_M2K4, grid.heat_capacity,
+            grid._conductance_sum, grid._minus_conductance)
+        assert np.max(np.abs(got - np.array(ref))) < 1e-9
+        np.testing.assert_allclose(got_radiated, radiated, rtol=1e-12, atol=0)
+        assert got[:, 0].max() > 1500.0  # the pulse heats the surface

@@ -73,9 +73,12 @@ def paper():
 
 @pytest.fixture(scope="module")
 def broken():
-    """The elastic tether from a 51.6° orbit that breaks (link 4, then link 2 with link 3), down to 90 km."""
+    """The elastic tether from a 51.6° orbit that breaks (link 4, then link 2 with link 3), down to 90 km.
+
+    What follows the first break is decided at round-off level (docs/modelling.md, "Chaos"): this sequence is
+    the scipy path's at the default rtol; the compiled path, or rtol × (1 + 1e-12), breaks all four links."""
     sc = tether_viz.load_scenario(ROOT / "scenarios/iss_51deg_20km_1mm_break.toml").with_values(
-        {"run.end_altitude_km": 90})
+        {"run.end_altitude_km": 90, "run.stepping": "scipy"})
     return tether_viz.simulate(sc)
 
 

@@ -244,7 +244,7 @@ def test_an_interrupted_run_keeps_its_samples_and_resume_completes_it(tmp_path):
 
 
 def test_a_killed_cli_run_resumes_without_repeating_samples(tmp_path):
-    make(tmp_path, samples=6, links=2)
+    make(tmp_path, samples=30, links=2)  # more than it can finish before the kill
     out = tmp_path / "out"
     log = out / "samples.csv"
     cmd = [sys.executable, "-m", "tether_viz", "disperse", str(tmp_path / "d.toml"), "--out", str(out),
@@ -260,12 +260,12 @@ def test_a_killed_cli_run_resumes_without_repeating_samples(tmp_path):
     finally:
         proc.wait()
     before = tables.read_log(log)
-    assert 2 <= len(before) < 6, "the run finished before it could be killed"
+    assert 2 <= len(before) < 30, "the run finished before it could be killed"
     assert not (out / "table.csv").exists()
     r = dp.run_dispersion(dp.load_dispersion(tmp_path / "d.toml"), out, workers=1, progress=False, resume=True,
                           figures=False)
-    assert r.ran == 6 - len(before)
+    assert r.ran == 30 - len(before)
     after = tables.read_log(log)
-    assert sorted(after) == list(range(6)) and len(log.read_text().splitlines()) == 7  # each sample once
+    assert sorted(after) == list(range(30)) and len(log.read_text().splitlines()) == 31  # each sample once
     assert all(after[k] == before[k] for k in before)
     assert all(row["status"] == "ok" for row in r.rows)

@@ -23,7 +23,7 @@ from tether_viz.physics import swing
 from tether_viz.physics.atmosphere import Scaled, atmosphere_model
 from tether_viz.physics.frames import earth_rotation_angle, geocentric
 from tether_viz.physics.heat_shield import HeatShield, PeakSearch
-from tether_viz.physics.orbits import apsides, kepler_step
+from tether_viz.physics.orbits import apsides, kepler_steps
 from tether_viz.result import Event, Result, Sample, Stop, build_result
 from tether_viz.scenario import Scenario
 from tether_viz.summary import summarise
@@ -124,24 +124,38 @@ class _Run:
             sink.event(event)
 
     def emit(self, phase: _Phase, t: float, y: np.ndarray):
-        heat = self.heat
-        if phase.name == "reentry" and heat.t is not None:
-            heat.advance_to(t)
-        reentry = phase.name == "reentry"
-        sample = make_sample(self.scenario, phase, t, y, self.station_at(t) if reentry else None,
-                             (heat.u.copy(), heat.absorbed, heat.radiated),
-                             self.tether.at(t, phase.model, y) if reentry else None, self.era0)
-        self.samples.append(sample)
-        for sink in self.sinks:
-            sink.sample(sample)
+        """Emit the sample at time t (s), state y."""
+        self.emit_all(phase, np.array([t]), lambda _: y[:, None])
 
-    def station_at(self, t: float):
-        """The station's (r, v) (3,) at t on its Kepler orbit after the release, or None."""
+    def emit_all(self, phase: _Phase, times: np.ndarray, sol):
+        """Emit the samples at the times (k,) (s) of the dense output sol (states (n_y, k))."""
+        if not times.size:
+            return
+        heat, reentry = self.heat, phase.name == "reentry"
+        if reentry and heat.t is not None:
+            profiles, absorbed, radiated = heat.advance_through(times)
+        else:
+            profiles = np.repeat(heat.u[None], times.size, axis=0)
+            absorbed, radiated = np.full(times.size, heat.absorbed), np.full(times.size, heat.radiated)
+        ys = sol(times)
+        stations = self.stations_at(times) if reentry else None
+        for j, t in enumerate(times):
+            y = ys[:, j]
+            sample = make_sample(self.scenario, phase, float(t), y, None if stations is None else stations[j],
+                                 (profiles[j], absorbed[j], radiated[j]),
+                                 self.tether.at(t, phase.model, y) if reentry else None, self.era0)
+            self.samples.append(sample)
+            for sink in self.sinks:
+                sink.sample(sample)
+
+    def stations_at(self, times: np.ndarray):
+        """The station's (r, v) (3,) at each time (s) on its Kepler orbit after the release; None before it."""
         if self.station is None:
-            return None
+            return [None] * times.size
         t0, r0, v0, plane = self.station
-        r, v = kepler_step(r0, v0, self.scenario.mu, t - t0)
-        return plane @ np.append(r, 0.0), plane @ np.append(v, 0.0)
+        r, v = kepler_steps(r0, v0, self.scenario.mu, times - t0)
+        r3, v3 = np.pad(r, ((0, 0), (0, 1))) @ plane.T, np.pad(v, ((0, 0), (0, 1))) @ plane.T
+        return list(zip(r3, v3))
 
 
 def make_sample(scenario: Scenario, phase: _Phase, t: float, y: np.ndarray, station, heat, tether,
@@ -269,9 +283,13 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
             if reentry:
                 run.heat.steps.append((float(ts[0]), float(ts[-1]), chunk, model))
                 run.tether.commit(model, t_end, chunk, hist, crossing)
-            while next_k * step <= t_end:
-                run.emit(phase, next_k * step, chunk(next_k * step))
-                next_k += 1
+            last_k = int(np.floor(t_end / step))
+            while (last_k + 1) * step <= t_end:  # k · step ≤ t_end, as the floor's round-off may hide
+                last_k += 1
+            while last_k >= next_k and last_k * step > t_end:
+                last_k -= 1
+            run.emit_all(phase, step * np.arange(next_k, last_k + 1), chunk)
+            next_k = max(next_k, last_k + 1)
             if reentry:
                 last = max(int(np.searchsorted(ts, t_end)), 1) if stop else ts.size - 1  # steps 1..last
                 ends = ts[1 : last + 1].copy()

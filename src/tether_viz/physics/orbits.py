@@ -19,31 +19,38 @@ def apsides(r: np.ndarray, v: np.ndarray, mu: float) -> tuple[float, float]:
     return p / (1.0 + ecc), (p / (1.0 - ecc) if ecc < 1.0 else np.inf)
 
 
-def kepler_step(r0: np.ndarray, v0: np.ndarray, mu: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Propagate a bound two-body orbit by dt (s) from (r0, v0) (m, m/s; (2,) each) with Lagrange's f and g.
-
-    Kepler's equation in eccentric-anomaly difference is solved by Newton's method (Vallado,
-    Fundamentals of Astrodynamics, 4th ed., Algorithm 8 in its elliptic form).
-    """
+def kepler_steps(r0: np.ndarray, v0: np.ndarray, mu: float, dts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``kepler_step`` at many times: positions and velocities (k, 2) after each of dts (k,) (s)."""
+    dts = np.asarray(dts, float)
     r0n = float(np.hypot(*r0))
     a = 1.0 / (2.0 / r0n - float(v0 @ v0) / mu)
     if a <= 0:
         raise ValueError("kepler_step needs a bound (elliptic) orbit")
     n = np.sqrt(mu / a**3)
     sigma = float(r0 @ v0) / np.sqrt(mu * a)
-    mean = n * dt
-    d_e = mean  # ΔE: eccentric-anomaly change
+    mean = n * dts
+    d_e = mean.copy()
     for _ in range(50):
         f = d_e - (1.0 - r0n / a) * np.sin(d_e) + sigma * (1.0 - np.cos(d_e)) - mean
         fp = 1.0 - (1.0 - r0n / a) * np.cos(d_e) + sigma * np.sin(d_e)
         step = f / fp
         d_e -= step
-        if abs(step) < 1e-14:
+        if not np.any(np.abs(step) >= 1e-14):
             break
     f_lag = 1.0 - a / r0n * (1.0 - np.cos(d_e))
-    g_lag = dt - (d_e - np.sin(d_e)) / n
-    r = f_lag * r0 + g_lag * v0
-    rn = float(np.hypot(*r))
+    g_lag = dts - (d_e - np.sin(d_e)) / n
+    r = f_lag[:, None] * r0 + g_lag[:, None] * v0
+    rn = np.hypot(r[:, 0], r[:, 1])
     fdot = -np.sqrt(mu * a) / (rn * r0n) * np.sin(d_e)
     gdot = 1.0 - a / rn * (1.0 - np.cos(d_e))
-    return r, fdot * r0 + gdot * v0
+    return r, fdot[:, None] * r0 + gdot[:, None] * v0
+
+
+def kepler_step(r0: np.ndarray, v0: np.ndarray, mu: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Propagate a bound two-body orbit by dt (s) from (r0, v0) (m, m/s; (2,) each) with Lagrange's f and g.
+
+    Kepler's equation in eccentric-anomaly difference is solved by Newton's method (Vallado,
+    Fundamentals of Astrodynamics, 4th ed., Algorithm 8 in its elliptic form).
+    """
+    r, v = kepler_steps(r0, v0, mu, np.array([dt]))
+    return r[0], v[0]
