@@ -22,12 +22,12 @@ from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.LocationFix_pb2 import LocationFix
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-from mcap.writer import CompressionType, Writer
-from mcap_protobuf.schema import register_schema
+from mcap_protobuf.schema import build_file_descriptor_set
 
 from tether_viz.record import channels as C
 from tether_viz.record.columns import Buffer, length
 from tether_viz.record.foxglove import Scene, earth_scene
+from tether_viz.record.mcap_file import McapFile
 from tether_viz.result import SERIES
 
 MCAP_BATCH = 25
@@ -65,18 +65,18 @@ class McapRecorder:
         self.scene = Scene(C.tether_temperature_range(scenario))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.file = open(self.path, "wb", buffering=0)  # every record reaches the OS as it is written
-        w = self.writer = Writer(self.file, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
         meta = C.metadata(scenario)
-        w.start(profile="", library=f"tether_viz {meta['tether_viz_version']}")
+        w = self.writer = McapFile(self.file, self.chunk_size, library=f"tether_viz {meta['tether_viz_version']}")
         w.add_metadata(C.METADATA_NAME, meta)
 
         def channel(topic, schema):
-            sid = w.register_schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
-            return w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+            sid = w.add_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
+            return w.add_channel(topic, "json", sid)
 
-        def protobuf_channel(topic, message_class):
-            sid = register_schema(w, message_class)  # its FileDescriptorSet, with the files it imports
-            return w.register_channel(topic=topic, message_encoding="protobuf", schema_id=sid)
+        def protobuf_channel(topic, message_class):  # the schema: its FileDescriptorSet, with the files it imports
+            data = build_file_descriptor_set(message_class).SerializeToString()
+            sid = w.add_schema(message_class.DESCRIPTOR.full_name, "protobuf", data)
+            return w.add_channel(topic, "protobuf", sid)
 
         self.ch = {
             C.CAPSULE: channel(C.CAPSULE, C.object_schema("tether_viz.CapsuleState", C.CAPSULE_FIELDS)),
@@ -95,8 +95,7 @@ class McapRecorder:
             C.LOCATION: protobuf_channel(C.LOCATION, LocationFix),
         }
         earth = earth_scene(scenario.earth_radius * C.KM, self.epoch_ns)
-        self.writer.add_message(self.ch[C.EARTH_SCENE], log_time=self.epoch_ns, publish_time=self.epoch_ns,
-                                data=earth.SerializeToString())
+        w.add_message(self.ch[C.EARTH_SCENE], self.epoch_ns, earth.SerializeToString())
 
     def sample(self, s):
         self.buffer.add(s)
@@ -163,7 +162,7 @@ class McapRecorder:
         add = self.writer.add_message
         for i, t in enumerate(t_ns):
             for channel, data in messages:
-                add(channel, log_time=t, publish_time=t, data=data[i])
+                add(channel, t, data[i])
 
     def _write(self, topic, t_ns, obj):
-        self.writer.add_message(self.ch[topic], log_time=t_ns, publish_time=t_ns, data=_ENC.encode(obj))
+        self.writer.add_message(self.ch[topic], t_ns, _ENC.encode(obj))
