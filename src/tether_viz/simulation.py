@@ -25,6 +25,7 @@ from tether_viz.physics.frames import earth_rotation_angle, geocentric
 from tether_viz.physics.heat_shield import HeatShield, PeakSearch
 from tether_viz.physics.orbits import apsides, kepler_steps
 from tether_viz.result import Event, Result, Sample, Stop, build_result
+from tether_viz.sampling import make_samples
 from tether_viz.scenario import Scenario
 from tether_viz.summary import summarise
 from tether_viz.tether_state import TetherState
@@ -90,8 +91,6 @@ def reentry_model(scenario: Scenario, chain: ch.Chain):
     return reentry_lib.Elastic(elastic, scenario.links)
 
 
-_NAN3 = np.full(3, np.nan)
-_NAN3.flags.writeable = False
 NRLMSIS_REFRESH_S = 5.0
 """How often (s) NRLMSIS's altitude table is remade where the capsule is. Along circular ground tracks a table
 5 s old is within 0.54 % of pymsis at 80-150 km (benchmarks/bench_msis.py); on a 51.6° entry the logged density
@@ -139,11 +138,9 @@ class _Run:
             absorbed, radiated = np.full(times.size, heat.absorbed), np.full(times.size, heat.radiated)
         ys = sol(times)
         stations = self.stations_at(times) if reentry else None
-        for j, t in enumerate(times):
-            y = ys[:, j]
-            sample = make_sample(self.scenario, phase, float(t), y, None if stations is None else stations[j],
-                                 (profiles[j], absorbed[j], radiated[j]),
-                                 self.tether.at(t, phase.model, y) if reentry else None, self.era0)
+        tether = [self.tether.at(t, phase.model, ys[:, j]) for j, t in enumerate(times)] if reentry else None
+        for sample in make_samples(self.scenario, phase, times, ys, stations, (profiles, absorbed, radiated), tether,
+                                   self.era0):
             self.samples.append(sample)
             for sink in self.sinks:
                 sink.sample(sample)
@@ -156,87 +153,6 @@ class _Run:
         r, v = kepler_steps(r0, v0, self.scenario.mu, times - t0)
         r3, v3 = np.pad(r, ((0, 0), (0, 1))) @ plane.T, np.pad(v, ((0, 0), (0, 1))) @ plane.T
         return list(zip(r3, v3))
-
-
-def make_sample(scenario: Scenario, phase: _Phase, t: float, y: np.ndarray, station, heat, tether,
-                era0: float) -> Sample:
-    """Evaluate everything a sample holds at state y of the phase's model; heat = (profile, absorbed, radiated);
-    tether = per link (temperature, load, strength in use, broken), None in the swing; era0: the Earth
-    rotation angle at t = 0 (rad).
-
-    The arrays keep the run's N links after a break: the links gone are NaN (positions, angles) or 0."""
-    model = phase.model
-    f = model.evaluate(y)
-    n_tether = phase.links
-    if phase.name == "swing":
-        # the tether is the rigid rod to the station: its N+1 nodes are evenly spaced along it
-        frac = np.linspace(0.0, 1.0, n_tether + 1)[:, None]
-        nodes_r = (f.r[0] + frac * (f.r[1] - f.r[0])) @ phase.plane.T
-        nodes_v = (f.v[0] + frac * (f.v[1] - f.v[0])) @ phase.plane.T
-        station_r, station_v = phase.plane @ f.r[1], phase.plane @ f.v[1]
-        q = np.concatenate((y[:2], np.full(n_tether, y[2])))
-        q_dot = np.concatenate((y[3:5], np.full(n_tether, y[5])))
-        tension = np.full(n_tether, f.tension[0])
-        strain = np.zeros(n_tether)
-        material = scenario.material
-        area = np.pi * scenario.tether_diameter ** 2 / 4.0
-        t0 = scenario.tether_initial_temperature
-        use = tension / (material.tensile_strength_Pa * material.strength_fraction(t0) * area) if n_tether else tension
-        tether = (np.full(n_tether, t0), np.maximum(tension, 0.0), np.maximum(use, 0.0), np.zeros(n_tether, bool))
-    else:
-        gone = n_tether - model.links
-        station_r, station_v = station if station is not None else (_NAN3, _NAN3)
-        q, q_dot = model.generalised(y)
-        strain = np.zeros(model.links) if f.strain is None else f.strain
-        nodes_r, nodes_v, tension = f.r, f.v, f.tension
-        if gone:  # links broken off: their places stay, NaN (positions, angles, strain) or 0 (tension)
-            nodes_r = np.concatenate((nodes_r, np.full((gone, 3), np.nan)))
-            nodes_v = np.concatenate((nodes_v, np.full((gone, 3), np.nan)))
-            q = np.concatenate((q, np.full(gone, np.nan)))
-            q_dot = np.concatenate((q_dot, np.full(gone, np.nan)))
-            tension = np.concatenate((tension, np.zeros(gone)))
-            strain = np.concatenate((strain, np.full(gone, np.nan)))
-    (x, y0, z), v0 = nodes_r[0], nodes_v[0]
-    radius = math.sqrt(x * x + y0 * y0 + z * z)
-    speed = math.sqrt(float(v0 @ v0))
-    drag = math.sqrt(float(f.capsule_drag @ f.capsule_drag))
-    earth_angle = era0 + scenario.earth_rotation * t
-    latitude, longitude = geocentric(x, y0, z, earth_angle)
-    return Sample(
-        t=float(t),
-        phase=phase.name,
-        q=q,
-        q_dot=q_dot,
-        nodes_r=nodes_r,
-        nodes_v=nodes_v,
-        station_r=np.asarray(station_r, float),
-        station_v=np.asarray(station_v, float),
-        altitude=radius - scenario.earth_radius,
-        latitude=latitude,
-        longitude=longitude,
-        speed=speed,
-        relative_speed=f.relative_speed,
-        flight_path_angle=math.asin(min(1.0, max(-1.0, float(nodes_r[0] @ v0) / (radius * speed)))),
-        drag=drag,
-        tether_force=float(np.linalg.norm(f.tether_force)),
-        tether_drag=float(f.tether_force @ f.capsule_drag / drag) if drag > 0 else 0.0,
-        density=f.density,
-        tension=tension,
-        knudsen=f.knudsen,
-        cd=f.cd,
-        heat_flux=float(model.heat_flux(scenario.nose_radius, y)),
-        energy=model.energy(f, y),
-        angular_momentum=model.angular_momentum(f, y),
-        earth_angle=float(earth_angle),
-        temperature=heat[0],
-        absorbed_heat=float(heat[1]),
-        radiated_heat=float(heat[2]),
-        tether_temperature=tether[0],
-        tether_load=tether[1],
-        tether_strength_use=tether[2],
-        link_broken=tether[3],
-        tether_strain=strain,
-    )
 
 
 def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict, stop_test: tuple,

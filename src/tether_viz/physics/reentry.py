@@ -14,7 +14,7 @@ import numpy as np
 
 from tether_viz.physics import chain as ch
 from tether_viz.physics import elastic as el
-from tether_viz.physics import elastic_compiled, stepper, tether_compiled
+from tether_viz.physics import chain_compiled, elastic_compiled, stepper, tether_compiled
 from tether_viz.physics.heating import sutton_graves
 
 
@@ -34,6 +34,13 @@ class Forces3:
     knudsen: float
     cd: float
     relative_speed: float
+
+
+def _stack(forces: list) -> Forces3:
+    """Forces3 of many states: each field stacked along a leading axis."""
+    first = forces[0]
+    return Forces3(*(None if getattr(first, name) is None else np.array([getattr(f, name) for f in forces])
+                     for name in Forces3.__dataclass_fields__))
 
 
 def _pad3(a: np.ndarray) -> np.ndarray:
@@ -100,19 +107,43 @@ class Rigid:
         return Forces3(_pad3(f.r), _pad3(f.v), f.tension, None, _pad3(f.capsule_drag), _pad3(f.tether_force),
                        f.density, f.knudsen, f.cd, f.relative_speed)
 
-    def energy(self, f: Forces3, y) -> float:
-        """Σ ½ m v² − μ m / r (J) of the nodes."""
-        m = self.chain.masses
-        return float(0.5 * (m @ np.einsum("ij,ij->i", f.v, f.v))
-                     - self.chain.mu * (m @ (1.0 / np.sqrt(np.einsum("ij,ij->i", f.r, f.r)))))
+    def evaluate_many(self, ys) -> Forces3:
+        """``evaluate`` at states ys (n_y, k): every field with a leading axis k."""
+        kernel = self.chain.kernel
+        if kernel is None:
+            return _stack([self.evaluate(ys[:, j]) for j in range(ys.shape[1])])
+        n, k = self.links, ys.shape[1]
+        r, v = np.zeros((k, n + 1, 3)), np.zeros((k, n + 1, 3))
+        tension, diag = np.empty((k, n)), np.empty((k, 8))
+        for j in range(k):
+            _, tension[j], r[j, :, :2], v[j, :, :2], _, diag[j], _ = chain_compiled.evaluate(
+                np.ascontiguousarray(ys[:, j]), *kernel)
+        tether, drag = np.zeros((k, 3)), np.zeros((k, 3))
+        drag[:, :2] = diag[:, :2]
+        if n:  # eq. (B2): link 1's tension and its drag share
+            phi = ys[1] + ys[2]
+            tether[:, 0] = tension[:, 0] * np.cos(phi) + diag[:, 6]
+            tether[:, 1] = tension[:, 0] * np.sin(phi) + diag[:, 7]
+        return Forces3(r, v, tension, None, drag, tether, diag[:, 2], diag[:, 3], diag[:, 4], diag[:, 5])
 
-    def angular_momentum(self, f: Forces3, y) -> float:
-        """Σ m (r × v)_z (kg m²/s) about Earth's centre."""
-        return float(self.chain.masses @ (f.r[:, 0] * f.v[:, 1] - f.r[:, 1] * f.v[:, 0]))
+    def energy(self, f: Forces3, y):
+        """Σ ½ m v² − μ m / r (J) of the nodes (of one state, or (k,) of ``evaluate_many``'s)."""
+        m = self.chain.masses
+        v2, dist = np.sum(f.v * f.v, axis=-1), np.sqrt(np.sum(f.r * f.r, axis=-1))
+        return 0.5 * (v2 @ m) - self.chain.mu * ((1.0 / dist) @ m)
+
+    def angular_momentum(self, f: Forces3, y):
+        """Σ m (r × v)_z (kg m²/s) about Earth's centre (of one state, or (k,))."""
+        return (f.r[..., 0] * f.v[..., 1] - f.r[..., 1] * f.v[..., 0]) @ self.chain.masses
 
     def generalised(self, y) -> tuple[np.ndarray, np.ndarray]:
         n_q = self.links + 2
         return y[:n_q], y[n_q:]
+
+    def generalised_many(self, ys) -> tuple[np.ndarray, np.ndarray]:
+        """``generalised`` at states ys (n_y, k): (k, N+2) each."""
+        n_q = self.links + 2
+        return ys[:n_q].T, ys[n_q:].T
 
     def with_atmosphere(self, atmosphere) -> "Rigid":
         """The same model in another atmosphere (a table refreshed along the track)."""
@@ -182,12 +213,26 @@ class Elastic:
         return Forces3(f.r, f.v, f.tension[:k], f.strain[:k], f.capsule_drag, f.tether_force, f.density,
                        f.knudsen, f.cd, f.relative_speed)
 
-    def energy(self, f: Forces3, y) -> float:
+    def evaluate_many(self, ys) -> Forces3:
+        """``evaluate`` at states ys (n_y, k): every field with a leading axis k."""
+        return _stack([self.evaluate(ys[:, j]) for j in range(ys.shape[1])])
+
+    def energy(self, f: Forces3, y):
+        """(J) of a state (n_y,), or (k,) of states (n_y, k)."""
+        if np.ndim(y) == 2:
+            return np.array([el.energy(self.chain, y[:, j]) for j in range(y.shape[1])])
         return el.energy(self.chain, y)
 
-    def angular_momentum(self, f: Forces3, y) -> float:
+    def angular_momentum(self, f: Forces3, y):
         """The component along Earth's axis (kg m²/s): the one J2 and the rotating air leave alone."""
+        if np.ndim(y) == 2:
+            return np.array([el.angular_momentum(self.chain, y[:, j])[2] for j in range(y.shape[1])])
         return float(el.angular_momentum(self.chain, y)[2])
+
+    def generalised_many(self, ys) -> tuple[np.ndarray, np.ndarray]:
+        """``generalised`` at states ys (n_y, k): (k, N+2) each."""
+        pairs = [self.generalised(ys[:, j]) for j in range(ys.shape[1])]
+        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
     def generalised(self, y) -> tuple[np.ndarray, np.ndarray]:
         """The rigid model's coordinates read off the 3-D state for display: the capsule's distance R, its
