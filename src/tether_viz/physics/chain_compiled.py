@@ -32,6 +32,19 @@ def _pressure_cd(knudsen):
     return _CD_MIDDLE + _CD_HALF_SPAN * math.erf(_SLOPE * math.log(knudsen) - _OFFSET)
 
 
+@njit(cache=True, inline="always")
+def _link_density_cd(altitude, intercept, slope, inv_step, scale, vacuum, log_diameter):
+    """(density, pressure C_D) at a link's drag point: ``_atmosphere`` and ``_pressure_cd`` with ln Kn taken
+    from the table's line for ln λ directly (one exp and one erf instead of two exps, a log and an erf)."""
+    if vacuum:
+        return 0.0, _CD_MIDDLE + _CD_HALF_SPAN
+    u = max(altitude * inv_step, 0.0)
+    i = min(int(u), intercept.shape[1] - 1)
+    rho = math.exp(intercept[0, i] + slope[0, i] * u) * scale
+    log_knudsen = intercept[1, i] + slope[1, i] * u - math.log(scale) - log_diameter
+    return rho, _CD_MIDDLE + _CD_HALF_SPAN * math.erf(_SLOPE * log_knudsen - _OFFSET)
+
+
 SCALARS = ("ell", "mu", "earth_radius", "omega", "capsule_diameter", "capsule_area", "capsule_cd", "cd_scale",
            "tether_diameter", "skin_friction", "inv_step", "scale", "vacuum")
 """The chain's scalars, packed in this order into the kernels' ``prm`` array (SI; capsule_cd NaN: Knudsen
@@ -100,6 +113,7 @@ def evaluate(y, prm, masses, quad_s, quad_w, intercept, slope):
     diag_out[3], diag_out[4], diag_out[5] = mfp / capsule_diameter, cd, speed_c
 
     # link drag, eq. (21), at the quadrature points, shared by the end nodes
+    log_diameter = math.log(tether_diameter)
     for j in range(n):
         w0x, w0z = vx[j] + omega * z[j], vz[j] - omega * x[j]
         w1x, w1z = vx[j + 1] + omega * z[j + 1], vz[j + 1] - omega * x[j + 1]
@@ -109,12 +123,12 @@ def evaluate(y, prm, masses, quad_s, quad_w, intercept, slope):
             pz = z[j] + sp * (z[j + 1] - z[j])
             pwx = w0x + sp * (w1x - w0x)
             pwz = w0z + sp * (w1z - w0z)
-            rho, mfp = _atmosphere(math.sqrt(px * px + pz * pz) - earth_radius, intercept, slope, inv_step,
-                                   scale, vacuum)
+            rho, cd_p = _link_density_cd(math.sqrt(px * px + pz * pz) - earth_radius, intercept, slope, inv_step,
+                                         scale, vacuum, log_diameter)
             along = pwx * ux[j] + pwz * uz[j]
             normal = pwz * ux[j] - pwx * uz[j]
             coef = -0.5 * tether_diameter * ell * quad_w[p] * rho * (
-                _pressure_cd(mfp / tether_diameter) * abs(normal) + math.pi * skin_friction * abs(along))
+                cd_p * abs(normal) + math.pi * skin_friction * abs(along))
             fx[j] += (1.0 - sp) * coef * pwx
             fz[j] += (1.0 - sp) * coef * pwz
             shares[j, 0] += (1.0 - sp) * coef * pwx
