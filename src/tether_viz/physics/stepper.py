@@ -75,24 +75,48 @@ def initial_step(kind, y0, f0, t_span, order, rtol, atol, prm, masses, quad_s, q
 
 @njit(cache=True, inline="always")
 def _combine(K, w, count):
-    """Σ_{s < count} w[s] K[s] (n,)."""
-    out = np.zeros(K.shape[1])
+    """Σ_{s < count} w[s] K[s] (n,), summed in that order, without temporaries."""
+    n = K.shape[1]
+    out = np.zeros(n)
     for s in range(count):
-        if w[s] != 0.0:
-            out += w[s] * K[s]
+        ws = w[s]
+        if ws != 0.0:
+            for i in range(n):
+                out[i] += ws * K[s, i]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _stage(y, K, w, count, h):
+    """y + (Σ_{s < count} w[s] K[s]) h: a stage's state (scipy: y + np.dot(K[:s].T, a[:s]) * h)."""
+    out = _combine(K, w, count)
+    for i in range(y.shape[0]):
+        out[i] = y[i] + out[i] * h
     return out
 
 
 @njit(cache=True)
-def _error_norm(dop853, K, h, scale, e, e3):
-    """scipy's error norm of the step: RK45's RMS of h K·E / scale; DOP853's blend of its 5th and 3rd order."""
-    n = scale.shape[0]
-    err5 = _combine(K, e, e.shape[0]) / scale
+def _error_norm(dop853, K, h, y, y_new, rtol, atol, e, e3):
+    """scipy's error norm of the step, with scale = atol + max(|y|, |y_new|) rtol: RK45's RMS of h K·E / scale;
+    DOP853's blend of its 5th and 3rd order estimates."""
+    n = y.shape[0]
+    n5 = n3 = 0.0
+    for i in range(n):
+        scale = atol[i] + max(abs(y[i]), abs(y_new[i])) * rtol
+        err5 = 0.0
+        for s in range(e.shape[0]):
+            err5 += K[s, i] * e[s]
+        if dop853:
+            err3 = 0.0
+            for s in range(e3.shape[0]):
+                err3 += K[s, i] * e3[s]
+            err5, err3 = err5 / scale, err3 / scale
+            n3 += err3 * err3
+        else:
+            err5 = err5 / scale * h
+        n5 += err5 * err5
     if not dop853:
-        err5 *= h
-        return math.sqrt(np.sum(err5 * err5) / n)
-    err3 = _combine(K, e3, e3.shape[0]) / scale
-    n5, n3 = np.sum(err5 * err5), np.sum(err3 * err3)
+        return math.sqrt(n5 / n)
     if n5 == 0.0 and n3 == 0.0:
         return 0.0
     return abs(h) * n5 / math.sqrt((n5 + 0.01 * n3) * n)
@@ -133,13 +157,14 @@ def advance(kind, dop853, t, y, f, h_abs, t_bound, rtol, atol, max_steps, stop_i
             h_abs = abs(h)
             K[0] = f
             for s in range(1, n_stages):
-                K[s] = _rhs(kind, y + _combine(K, a[s], s) * h, prm, masses, quad_s, quad_w, intercept, slope)
-            y_new = y + h * _combine(K, b, n_stages)
+                K[s] = _rhs(kind, _stage(y, K, a[s], s, h), prm, masses, quad_s, quad_w, intercept, slope)
+            y_new = _combine(K, b, n_stages)
+            for i in range(n):
+                y_new[i] = y[i] + h * y_new[i]
             f_new = _rhs(kind, y_new, prm, masses, quad_s, quad_w, intercept, slope)
             K[n_stages] = f_new
             evals += n_stages
-            scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-            err = _error_norm(dop853, K, h, scale, e, e3)
+            err = _error_norm(dop853, K, h, y, y_new, rtol, atol, e, e3)
             if err < 1.0:
                 factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err ** exponent)
                 if rejected:
@@ -152,7 +177,7 @@ def advance(kind, dop853, t, y, f, h_abs, t_bound, rtol, atol, max_steps, stop_i
         if dop853:  # the extra stages and the 7th-degree interpolant (scipy's Dop853DenseOutput)
             for s in range(n_stages + 1, K.shape[0]):
                 row = a_extra[s - n_stages - 1]
-                K[s] = _rhs(kind, y + _combine(K, row, s) * h, prm, masses, quad_s, quad_w, intercept, slope)
+                K[s] = _rhs(kind, _stage(y, K, row, s, h), prm, masses, quad_s, quad_w, intercept, slope)
                 evals += 1
             delta = y_new - y
             coef[m, 0] = delta

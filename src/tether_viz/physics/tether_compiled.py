@@ -63,7 +63,7 @@ def point_heating(rho, mfp, gas_t, gas_rt, speed, sin_psi, diameter, accommodati
     scale = accommodation * diameter * rho * gas_rt * math.sqrt(gas_rt) * _SQRT_HALF_PI
     fm_a = scale * ((s2 + gamma / (gamma - 1.0)) * shape - 0.5 * i0)
     fm_b = scale * (gamma + 1.0) / (2.0 * (gamma - 1.0)) * shape / gas_t
-    cont = lees_k * math.sqrt(rho) * speed * speed * speed * abs(sin_psi) ** 1.5
+    cont = lees_k * math.sqrt(rho) * speed * speed * speed * abs(sin_psi) * math.sqrt(abs(sin_psi))
     cap = fm_a - fm_b * gas_t  # the free-molecular input at the gas temperature
     if cont >= cap:  # capped: the continuum part at the free-molecular input, T_w-dependence included
         return fm_a, fm_b
@@ -205,6 +205,24 @@ def link_rows(i, temp, load, tensions, hottest, use, stats, n, n_p, ret_t, ret_f
 
 
 @njit(cache=True, inline="always")
+def _interp(x, xp, fp):
+    """np.interp(x, xp, fp) for one x (xp increasing; the end values beyond them, NaN at NaN), without the
+    array call's overhead (it was a fifth of the march's time)."""
+    if x != x:
+        return math.nan
+    if x <= xp[0]:
+        return fp[0]
+    last = xp.shape[0] - 1
+    if x >= xp[last]:
+        return fp[last]
+    i = 1
+    while xp[i] < x:
+        i += 1
+    slope = (fp[i] - fp[i - 1]) / (xp[i] - xp[i - 1])
+    return slope * (x - xp[i - 1]) + fp[i - 1]
+
+
+@njit(cache=True, inline="always")
 def _link_state(i, temp, load, hottest, use, n, n_p, ret_t, ret_f, strength, area):
     """Fill row i of hottest (each link's hottest point) and use (load over the strength left there)."""
     for j in range(n):
@@ -212,5 +230,5 @@ def _link_state(i, temp, load, hottest, use, n, n_p, ret_t, ret_f, strength, are
         for p in range(1, n_p):
             hot = max(hot, temp[i, j * n_p + p])
         hottest[i, j] = hot
-        frac = np.interp(hot, ret_t, ret_f)
+        frac = _interp(hot, ret_t, ret_f)
         use[i, j] = load[i, j] / (strength * frac * area) if frac > 0.0 else math.inf
