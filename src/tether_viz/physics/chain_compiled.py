@@ -73,13 +73,9 @@ def evaluate(y, prm, masses, quad_s, quad_w, intercept, slope):
     out[: n + 2] = y[n + 2:]
     radius, theta, radius_dot, theta_dot = y[0], y[1], y[n + 2], y[n + 3]
     c, s = math.cos(theta), math.sin(theta)
-    x = np.empty(n + 1)
-    z = np.empty(n + 1)
-    vx = np.empty(n + 1)
-    vz = np.empty(n + 1)
-    ux = np.empty(n)
-    uz = np.empty(n)
-    phi_dot = np.empty(n)
+    work = np.empty((13, n + 1))  # one allocation for the working rows (rows of n + 1; the links use n)
+    x, z, vx, vz, fx, fz, inv_m = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    ux, uz, phi_dot = work[7, :n], work[8, :n], work[9, :n]
     x[0], z[0] = radius * c, radius * s
     vx[0], vz[0] = radius_dot * c - radius * theta_dot * s, radius_dot * s + radius * theta_dot * c
     for k in range(n):
@@ -91,9 +87,6 @@ def evaluate(y, prm, masses, quad_s, quad_w, intercept, slope):
         vx[k + 1] = vx[k] - ell * phi_dot[k] * uz[k]
         vz[k + 1] = vz[k] + ell * phi_dot[k] * ux[k]
 
-    fx = np.empty(n + 1)
-    fz = np.empty(n + 1)
-    inv_m = np.empty(n + 1)
     for i in range(n + 1):
         r2 = x[i] * x[i] + z[i] * z[i]
         g = -mu * masses[i] / (r2 * math.sqrt(r2))
@@ -139,9 +132,7 @@ def evaluate(y, prm, masses, quad_s, quad_w, intercept, slope):
     # tensions: u_k · (a_k − a_{k−1}) = −ℓ φ̇_k², tridiagonal (Thomas algorithm)
     tensions = np.empty(n)
     if n:
-        rhs = np.empty(n)
-        diag = np.empty(n)
-        off = np.empty(n)
+        rhs, diag, off = work[10, :n], work[11, :n], work[12, :n]
         for j in range(n):
             rhs[j] = -ell * phi_dot[j] ** 2 - (ux[j] * (fx[j + 1] * inv_m[j + 1] - fx[j] * inv_m[j])
                                               + uz[j] * (fz[j + 1] * inv_m[j + 1] - fz[j] * inv_m[j]))
