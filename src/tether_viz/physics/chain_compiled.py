@@ -55,7 +55,7 @@ bridging; vacuum 1.0 or 0.0). The arrays follow it: masses (N+1,), the quadratur
 @njit(cache=True)
 def derivatives(y, prm, masses, quad_s, quad_w, intercept, slope):
     """ẏ = [q̇, q̈] of the chain at state y."""
-    return evaluate(y, prm, masses, quad_s, quad_w, intercept, slope)[0]
+    return _solve(y, prm, masses, quad_s, quad_w, intercept, slope, False)[0]
 
 
 @njit(cache=True)
@@ -63,6 +63,12 @@ def evaluate(y, prm, masses, quad_s, quad_w, intercept, slope):
     """ẏ and what the samples need: (ẏ, tensions (N,), node positions, velocities, accelerations (N+1, 2),
     capsule diagnostics [drag x, drag y, density, Knudsen, C_D, relative speed, link-1 drag share x, y],
     inner drag shares (N, 2): the part of each link's drag that it hands to its inner node)."""
+    return _solve(y, prm, masses, quad_s, quad_w, intercept, slope, True)
+
+
+@njit(cache=True, inline="always")
+def _solve(y, prm, masses, quad_s, quad_w, intercept, slope, nodes):
+    """``evaluate``; without ``nodes`` the node positions, velocities and accelerations are left empty (0, 2)."""
     ell, mu, earth_radius, omega, capsule_diameter, capsule_area = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
     capsule_cd, cd_scale, tether_diameter, skin_friction = prm[6], prm[7], prm[8], prm[9]
     inv_step, scale, vacuum = prm[10], prm[11], prm[12] != 0.0
@@ -157,14 +163,17 @@ def evaluate(y, prm, masses, quad_s, quad_w, intercept, slope):
     out[n + 2] = ax0 * c + az0 * s + radius * theta_dot * theta_dot
     theta_dd = (az0 * c - ax0 * s - 2.0 * radius_dot * theta_dot) / radius
     out[n + 3] = theta_dd
-    r = np.empty((n + 1, 2))
-    v = np.empty((n + 1, 2))
-    a = np.empty((n + 1, 2))
-    for i in range(n + 1):
+    for j in range(n):
+        dax = fx[j + 1] * inv_m[j + 1] - fx[j] * inv_m[j]
+        daz = fz[j + 1] * inv_m[j + 1] - fz[j] * inv_m[j]
+        out[n + 4 + j] = (daz * ux[j] - dax * uz[j]) / ell - theta_dd
+    size = n + 1 if nodes else 0
+    r = np.empty((size, 2))
+    v = np.empty((size, 2))
+    a = np.empty((size, 2))
+    for i in range(size):
         r[i, 0], r[i, 1], v[i, 0], v[i, 1] = x[i], z[i], vx[i], vz[i]
         a[i, 0], a[i, 1] = fx[i] * inv_m[i], fz[i] * inv_m[i]
-    for j in range(n):
-        out[n + 4 + j] = ((a[j + 1, 1] - a[j, 1]) * ux[j] - (a[j + 1, 0] - a[j, 0]) * uz[j]) / ell - theta_dd
     if n:
         diag_out[6], diag_out[7] = shares[0, 0], shares[0, 1]
     return out, tensions, r, v, a, diag_out, shares
