@@ -61,6 +61,49 @@ def spread(tether: dict, n: int = 4) -> float:
     return 100 * (max(qs) - min(qs)) / statistics.mean(qs)
 
 
+def start_up() -> float:
+    """Wall time (s) of a process that imports the simulator and makes numba's first call, and exits."""
+    code = ("import tether_viz.simulation\nimport numpy as np\nfrom tether_viz.physics import chain_compiled\n"
+            "from tether_viz.scenario import from_dict\nfrom tether_viz.simulation import reentry_chain\n"
+            "from tether_viz.physics.atmosphere import atmosphere_model\n"
+            "c = reentry_chain(from_dict({'tether': {'length_km': 20.0, 'diameter_mm': 1.0}}, source='x'),"
+            " atmosphere_model('us1976'))\n"
+            "chain_compiled.derivatives(np.r_[6.5e6, 0.0, np.zeros(4), 0.0, 1e-3, np.zeros(4)], *c.kernel)\n")
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def profile(tether: dict) -> str:
+    """Where the compiled run's time goes, in-process (cProfile, cumulative)."""
+    import cProfile
+    import pstats
+
+    from tether_viz import simulate
+    from tether_viz.scenario import from_dict
+
+    scenario = from_dict({"tether": {"length_km": 20.0, "diameter_mm": 1.0, **tether}}, source="<bench>")
+    simulate(scenario)
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    prof.enable()
+    simulate(scenario)
+    prof.disable()
+    total = time.perf_counter() - t0
+    stats = pstats.Stats(prof).stats
+    parts = {"compiled stepping": (("stepper.py",), "advance"),
+             "tether march": (("tether_compiled.py", "elastic_compiled.py"), "march"),
+             "samples": (("simulation.py",), "emit_all")}
+    shares = []
+    for label, (modules, name) in parts.items():
+        cum = sum(v[3] for (file, _, func), v in stats.items() if func == name and file.endswith(modules))
+        shares.append(f"{label} {cum:.2f} s")
+    return f"run {total:.2f} s in-process (profiled): " + ", ".join(shares)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
@@ -88,6 +131,9 @@ def main():
             if not args.quick and abs(dq) > 0.5:
                 print(f"  the scipy path's own peak heat flux moves {spread(tether):.2f} % when rtol changes by "
                       f"1e-12: beyond 0.5 % the case is chaotic, not the stepping wrong")
+            if goal is not None and ratio > goal:
+                print(f"  why: {profile(tether)}; a process that only starts (Python, numpy, numba, scipy, "
+                      f"the first compiled call) takes {start_up():.2f} s of the {t_new:.2f} s")
             sys.stdout.flush()
 
 
