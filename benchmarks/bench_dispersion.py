@@ -7,11 +7,17 @@ efficiency; then the overhead per task from a task that does nothing.
 
     python benchmarks/bench_dispersion.py                 # 16 samples (N = 0: 64)
     python benchmarks/bench_dispersion.py --samples 8
+    python benchmarks/bench_dispersion.py --shipped       # the shipped dispersion, whole command, goal < 40 s
+
+Goal (issue 13): the shipped 200-sample dispersion with twins (scenarios/dispersions/paper_20km_1mm.toml,
+400 runs, figures included) in under 40 s on 2 cores, as ``tether-viz disperse`` runs it.
 """
 
 import argparse
 import operator
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -56,11 +62,32 @@ def timed(disp, out, **kw):
     return time.perf_counter() - t
 
 
+SHIPPED = Path(__file__).resolve().parents[1] / "scenarios" / "dispersions" / "paper_20km_1mm.toml"
+SHIPPED_GOAL_S = 40.0
+
+
+def shipped():
+    """Time the shipped dispersion as a user runs it (a fresh process, all cores, figures) against the goal."""
+    print(f"cores: {os.cpu_count()}, load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "tether_viz", "disperse", str(SHIPPED), "--out", tmp, "-q"],
+                       check=True, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - t
+    verdict = "met" if wall < SHIPPED_GOAL_S else f"MISSED by {100 * (wall / SHIPPED_GOAL_S - 1):.0f} %"
+    print(f"shipped dispersion (200 samples + twins, 400 runs, figures): {wall:.1f} s; goal < {SHIPPED_GOAL_S:.0f} s: "
+          f"{verdict}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=16, help="samples for N = 4 (N = 0 runs 4x as many)")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--shipped", action="store_true", help="time the shipped dispersion against its goal")
     args = parser.parse_args()
+    if args.shipped:
+        shipped()
+        return
     from dask.distributed import LocalCluster
 
     print(f"cores: {os.cpu_count()}, load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

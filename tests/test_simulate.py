@@ -213,3 +213,23 @@ def test_results_and_scenarios_pickle_for_worker_processes():
     assert back.summary == r.summary and back.scenario == r.scenario
     np.testing.assert_array_equal(back.nodes_r, r.nodes_r)
     assert not back.altitude.flags.writeable
+
+
+def test_sample_of_is_the_dataclass_built_sample():
+    """``Sample.of`` (the simulator's fast path) makes the same, equal, frozen Sample as its constructor, and
+    refuses a missing or an unknown field."""
+    import dataclasses
+
+    from tether_viz.result import Sample
+
+    names = [f.name for f in dataclasses.fields(Sample)]
+    values = {name: float(i) for i, name in enumerate(names)}
+    values["phase"] = "reentry"
+    fast, slow = Sample.of(dict(values)), Sample(**values)
+    assert fast == slow and fast.altitude == slow.altitude
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.altitude = 1.0
+    with pytest.raises(TypeError):
+        Sample.of({k: v for k, v in values.items() if k != "t"})
+    with pytest.raises(TypeError):
+        Sample.of({**values, "altitude_km": 1.0})

@@ -71,6 +71,16 @@ class Sample:
     link_broken: np.ndarray
     tether_strain: np.ndarray
 
+    @classmethod
+    def of(cls, values: dict) -> "Sample":
+        """The Sample with these values of all its fields (the simulator's fast path: a frozen dataclass's
+        ``__init__`` sets each of its 33 fields through ``object.__setattr__``, 7 µs a sample)."""
+        if values.keys() != _SAMPLE_FIELDS:
+            raise TypeError(f"Sample.of needs exactly the fields {sorted(_SAMPLE_FIELDS)}")
+        sample = object.__new__(cls)
+        sample.__dict__.update(values)
+        return sample
+
     @property
     def surface_temperature(self) -> float:
         """Heat-shield surface temperature (K)."""
@@ -114,6 +124,9 @@ _STOP_MESSAGES = {
     Stop.TETHER_BREAK: "a tether link broke",
 }
 
+
+
+_SAMPLE_FIELDS = frozenset(f.name for f in fields(Sample))
 
 @dataclass(frozen=True)
 class Summary(Mapping):

@@ -82,5 +82,6 @@ def make_samples(scenario, phase, times: np.ndarray, ys: np.ndarray, stations, h
     arrays = dict(q=q, q_dot=q_dot, nodes_r=nodes_r, nodes_v=nodes_v, station_r=station_r, station_v=station_v,
                   tension=tension, temperature=heat[0], tether_temperature=temps, tether_load=loads,
                   tether_strength_use=uses, link_broken=broken, tether_strain=strain)
-    return [Sample(phase=phase.name, **{name: v[j] for name, v in scalars.items()},
-                   **{name: v[j] for name, v in arrays.items()}) for j in range(k)]
+    scalars["phase"] = [phase.name] * k
+    columns = {**scalars, **arrays}
+    return [Sample.of({name: v[j] for name, v in columns.items()}) for j in range(k)]

@@ -99,6 +99,10 @@ class TetherState:
 
     def _march(self, model, ys, times, temp0, absorbed0, radiated0, first=np.empty(0)) -> _History:
         k = self.intact * self.points
+        if not self.intact:  # no tether: nothing to march (the kernel would still solve the motion)
+            empty = np.empty((len(times), 0))
+            stats = np.array([0.0, 0.0, 0.0, 0.0, -math.inf, 0.0, 0.0, -1.0])
+            return _History(np.asarray(times), empty, empty, empty, empty, empty, empty, empty, stats, np.empty(0))
         if self._packed[0] is not model:
             self._packed = (model, (self._tprm, *self.retention, *model.chain.kernel))
         out = model.march(np.ascontiguousarray(ys), np.ascontiguousarray(times), temp0[:k],
