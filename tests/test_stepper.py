@@ -170,3 +170,18 @@ def test_whole_run_equals_the_scipy_path(doc):
     np.testing.assert_allclose(got.altitude, ref.altitude, rtol=0, atol=5.0)
     if "tether_break_altitude_km" in a:
         assert b["tether_break_altitude_km"] == pytest.approx(a["tether_break_altitude_km"], abs=0.01)
+
+
+def test_results_do_not_depend_on_the_chunk_size(monkeypatch):
+    """Chunks only group steps: with 7 steps a chunk instead of 256 the breaking run (two breaks, so two
+    chunks thrown away after a break) gives the same samples and events, bit for bit."""
+    scenario = from_dict({"tether": {"length_km": 20.0, "diameter_mm": 1.0, "failure": "break"}}, source="<test>")
+    big = tether_viz.simulate(scenario)
+    monkeypatch.setattr(stepper, "CHUNK_STEPS", 7)
+    monkeypatch.setattr(stepper.Stepper.chunk, "__defaults__", (7,))
+    small = tether_viz.simulate(scenario)
+    assert [e.kind for e in big.events].count("tether_break") == 2
+    assert _events(small) == _events(big)
+    for name in ("altitude", "nodes_r", "tether_temperature", "temperature", "heat_flux"):
+        np.testing.assert_array_equal(getattr(small, name), getattr(big, name))
+    assert small.summary["peak_heat_flux_W_m2"] == big.summary["peak_heat_flux_W_m2"]

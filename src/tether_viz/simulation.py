@@ -197,7 +197,8 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
                     stop = (Stop.TETHER_BREAK, crossing.t)
             t_end = stop[1] if stop else float(ts[-1])
             if reentry:
-                run.heat.steps.append((float(ts[0]), float(ts[-1]), chunk, model))
+                # up to the stop only: after a break the chunk's later steps are thrown away
+                run.heat.steps.append((float(ts[0]), t_end, chunk, model))
                 run.tether.commit(model, t_end, chunk, hist, crossing)
             last_k = int(np.floor(t_end / step))
             while (last_k + 1) * step <= t_end:  # k · step ≤ t_end, as the floor's round-off may hide
