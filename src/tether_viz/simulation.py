@@ -225,6 +225,16 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
     raise AssertionError("the integrator ended without a status")  # stepper.steps always ends with one
 
 
+def _above_ground(model, y, earth_radius: float):
+    """The lowest node's height (m) at a state (n_y,); at states (n_y, k), where the rigid chain cannot reach
+    the ground (capsule height > tether length at every one), that bound instead (only its sign is used)."""
+    if np.ndim(y) == 2 and isinstance(model, reentry_lib.Rigid):
+        bound = model.capsule_radius(y) - earth_radius - model.chain.link_length * model.links
+        if np.min(bound) > 0.0:
+            return bound
+    return model.lowest_radius(y) - earth_radius
+
+
 def _first_event(events: dict, g_old: dict, chunk) -> tuple | None:
     """(Stop, t) of the earliest event whose g changes sign (or reaches zero) over the chunk's steps, located by
     brentq on the dense output; None. Updates g_old to the values at the chunk's end."""
@@ -325,7 +335,7 @@ def _simulate(scenario: Scenario, sinks: tuple) -> Result:
         while True:
             events = {Stop.END_ALTITUDE: lambda y, m=reentry.model: m.capsule_radius(y) - end_radius}
             if reentry.model.links:
-                events[Stop.GROUND] = lambda y, m=reentry.model: m.lowest_radius(y) - scenario.earth_radius
+                events[Stop.GROUND] = lambda y, m=reentry.model: _above_ground(m, y, scenario.earth_radius)
             stop, detail, t_stop, y_stop = _integrate(run, reentry, t_stop, y_start, events, (-1, end_radius, -1),
                                                       t_stop + air.refresh_s if air.refreshed else math.inf)
             if stop == Stop.TETHER_BREAK:
