@@ -6,9 +6,11 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
+import rerun as rr
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 from sinks import Interrupt
@@ -17,6 +19,8 @@ from test_record_rrd import BREAK, attached_count, expected_rgb, xyz
 from tether_viz import recording, simulate
 from tether_viz.record import channels as C
 from tether_viz.record.mcap_log import McapRecorder
+from tether_viz.record.process import SEND_EVERY, RecorderError, RecorderProcess
+from tether_viz.record.rrd import RerunRecorder
 from tether_viz.scenario import from_dict
 
 SHORT = {"tether": {"length_km": 20, "diameter_mm": 1.0, "links": 2},
@@ -376,3 +380,157 @@ def test_rerun_mcap_convert_sees_the_scene(run, tmp_path):
     fixes = np.array(rows[(C.LOCATION, "GeoPoints:positions")], float).reshape(n, 2)
     np.testing.assert_array_equal(fixes[:, 0], np.degrees(result.latitude))
     np.testing.assert_allclose(fixes[:, 1], (np.degrees(result.longitude) + 180) % 360 - 180, atol=1e-9)
+
+
+# --- the recorder process: both recorders in a forked child (record.process) ------------------------------
+def raw_messages(path):
+    """{topic: [(log time, bytes)]} of a file, in the order written."""
+    out = {}
+    with open(path, "rb") as f:
+        for _, channel, m in make_reader(f).iter_messages(log_time_order=False):
+            out.setdefault(channel.topic, []).append((m.log_time, m.data))
+    return out
+
+
+def test_recorder_process_writes_what_the_recorders_write_here(tmp_path):
+    """In the child the recorders write the same messages, and both files read back as the Result."""
+    sc = from_dict(SHORT)
+    simulate(sc, [McapRecorder(tmp_path / "here.mcap")])
+    result = simulate(sc, [RecorderProcess(RerunRecorder(tmp_path / "child.rrd"), McapRecorder(tmp_path / "child.mcap"))])
+    assert len(result.t) > 2 * SEND_EVERY  # several batches
+    assert raw_messages(tmp_path / "child.mcap") == raw_messages(tmp_path / "here.mcap")
+    for fmt in ("mcap", "rrd"):
+        rec = recording.load_recording(tmp_path / f"child.{fmt}")
+        assert rec.complete and rec.result.events == result.events
+        for name, a in result.series.items():
+            np.testing.assert_array_equal(rec.result.series[name], a, err_msg=name)
+
+
+def test_recorder_process_interrupted_or_failed_run_leaves_files_that_open(tmp_path):
+    """Ctrl-C: finished files saying "interrupted"; a run that raises: closed files with every sample so far."""
+    sc = from_dict(SHORT)
+    result = simulate(sc, [RecorderProcess(RerunRecorder(tmp_path / "i.rrd"), McapRecorder(tmp_path / "i.mcap")),
+                           Interrupt(70)])
+    assert result.stop_reason == "interrupted"
+    for fmt in ("mcap", "rrd"):
+        rec = recording.load_recording(tmp_path / f"i.{fmt}")
+        assert rec.complete and rec.result.summary["stop_reason"] == "interrupted" and len(rec.result.t) == 70
+
+    class Boom(Interrupt):
+        def sample(self, s):
+            self.seen += 1
+            if self.seen == self.n:
+                raise RuntimeError("the run failed")
+
+    with pytest.raises(RuntimeError, match="the run failed"):
+        simulate(sc, [RecorderProcess(RerunRecorder(tmp_path / "f.rrd"), McapRecorder(tmp_path / "f.mcap")),
+                      Boom(70)])
+    rr.chunk.RrdReader(str(tmp_path / "f.rrd")).store()  # the footer is written
+    for fmt in ("mcap", "rrd"):
+        rec = recording.load_recording(tmp_path / f"f.{fmt}")  # no salvage needed
+        assert not rec.complete
+        np.testing.assert_array_equal(rec.result.altitude, result.altitude[:70])
+
+
+def test_recorder_process_error_is_raised_in_the_run(tmp_path):
+    class DiskFull(McapRecorder):
+        def write(self, columns):
+            raise OSError(28, "No space left on device")
+
+    with pytest.raises(RecorderError, match="No space left on device") as err:
+        simulate(from_dict(SHORT), [RecorderProcess(DiskFull(tmp_path / "x.mcap"))])
+    assert "Traceback" in str(err.value) and "in write" in str(err.value)  # the child's traceback
+    with open(tmp_path / "x.mcap", "rb") as f:  # closed all the same
+        assert make_reader(f).get_summary() is not None
+
+
+PARENT_KILL_SCRIPT = textwrap.dedent("""
+    import os, signal, sys
+    from tether_viz import simulate
+    from tether_viz.scenario import from_dict
+    from tether_viz.record.mcap_log import McapRecorder
+    from tether_viz.record.process import RecorderProcess
+    from tether_viz.record.rrd import RerunRecorder
+
+    class Killer:
+        n = 0
+        def start(self, sc): pass
+        def sample(self, s):
+            self.n += 1
+            if self.n == 100:  # Ctrl-C at the terminal reaches the child too
+                os.kill(recorders.process.pid, signal.SIGINT)
+            if self.n == 230:
+                os.kill(os.getpid(), signal.SIGKILL)
+        def event(self, e): pass
+        def finish(self, r): pass
+        def close(self): pass
+
+    sc = from_dict({"tether": {"length_km": 20, "diameter_mm": 1.0, "links": 2},
+                    "run": {"end_altitude_km": 150, "output_step_s": 2.0}})
+    recorders = RecorderProcess(RerunRecorder(sys.argv[1]), McapRecorder(sys.argv[2]))
+    simulate(sc, [recorders, Killer()])
+""")
+
+
+def test_recorder_process_closes_the_files_when_the_run_is_killed(tmp_path):
+    """The simulating process SIGKILLed: the child, which ignored a SIGINT, closes both files with every
+    batch it was sent."""
+    rrd, mcap = tmp_path / "k.rrd", tmp_path / "k.mcap"
+    proc = subprocess.run([sys.executable, "-c", PARENT_KILL_SCRIPT, str(rrd), str(mcap)], capture_output=True)
+    assert proc.returncode == -signal.SIGKILL
+    deadline = time.monotonic() + 30
+    while True:  # the orphaned child finishes on its own
+        try:
+            rr.chunk.RrdReader(str(rrd)).store()
+            recs = [recording.load_recording(p) for p in (mcap, rrd)]
+            break
+        except Exception:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
+    ref = simulate(from_dict({"tether": {"length_km": 20, "diameter_mm": 1.0, "links": 2},
+                              "run": {"end_altitude_km": 150, "output_step_s": 2.0}}))
+    for rec in recs:
+        assert not rec.complete and not rec.salvaged
+        assert len(rec.result.t) == 230 // SEND_EVERY * SEND_EVERY  # the batches sent
+        np.testing.assert_array_equal(rec.result.temperature, ref.temperature[:len(rec.result.t)])
+
+
+CTRL_C_SCRIPT = textwrap.dedent("""
+    import os, signal, sys
+    from tether_viz import simulate
+    from tether_viz.scenario import from_dict
+    from tether_viz.record.mcap_log import McapRecorder
+    from tether_viz.record.process import RecorderProcess
+    from tether_viz.record.rrd import RerunRecorder
+
+    class CtrlC:
+        n = 0
+        def start(self, sc): pass
+        def sample(self, s):
+            self.n += 1
+            if self.n == 180:
+                os.killpg(0, signal.SIGINT)  # as the terminal does: the run and its recorder process
+        def event(self, e): pass
+        def finish(self, r): pass
+        def close(self): pass
+
+    sc = from_dict({"tether": {"length_km": 20, "diameter_mm": 1.0, "links": 2},
+                    "run": {"end_altitude_km": 150, "output_step_s": 2.0}})
+    result = simulate(sc, [RecorderProcess(RerunRecorder(sys.argv[1]), McapRecorder(sys.argv[2])), CtrlC()])
+    print(result.stop_reason, len(result.t))
+""")
+
+
+def test_recorder_process_ctrl_c_gives_finalised_files(tmp_path):
+    """SIGINT to the whole process group, as Ctrl-C at a terminal: the run ends "interrupted" and both files
+    are finished, with every sample of the run."""
+    rrd, mcap = tmp_path / "c.rrd", tmp_path / "c.mcap"
+    proc = subprocess.run([sys.executable, "-c", CTRL_C_SCRIPT, str(rrd), str(mcap)], capture_output=True,
+                          text=True, start_new_session=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    stop, n = proc.stdout.split()[-2:]
+    assert stop == "interrupted" and 180 <= int(n) < 200
+    for path in (rrd, mcap):
+        rec = recording.load_recording(path)
+        assert rec.complete and rec.result.summary["stop_reason"] == "interrupted" and len(rec.result.t) == int(n)

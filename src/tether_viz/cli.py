@@ -50,7 +50,8 @@ def tether_verdict(summary) -> str:
 
 
 def _recorders(args, scenario):
-    """The recorder sinks asked for by --rrd/--mcap/--no-rrd/--no-mcap (default: both, under recordings/)."""
+    """The recorder sinks asked for by --rrd/--mcap/--no-rrd/--no-mcap (default: both, under recordings/), in a
+    child process (``record.process``) so that the run is not held up by writing them."""
     sinks, paths = [], []
     stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario.name) or "run"
     if not args.no_rrd:
@@ -70,7 +71,11 @@ def _recorders(args, scenario):
                 pass
         except OSError as err:
             raise RecorderPathError(f"cannot write the recording {path}: {err.strerror}") from None
-    return sinks, paths
+    if not sinks:
+        return [], paths
+    from tether_viz.record.process import RecorderProcess
+
+    return [RecorderProcess(*sinks)], paths
 
 
 class RecorderPathError(Exception):
@@ -433,13 +438,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from tether_viz.scenario import ScenarioError  # after parsing: `--help` needs none of the package
+    from tether_viz.record.process import RecorderError  # after parsing: `--help` needs none of the package
+    from tether_viz.scenario import ScenarioError
 
     try:
         return args.func(args)
     except RecorderPathError as err:
         print(f"tether-viz: error: {err}", file=sys.stderr)
         return 2
+    except RecorderError as err:
+        print(f"tether-viz: error: writing a recording failed:\n{err}", file=sys.stderr)
+        return 1
     except ScenarioError as err:
         print(f"tether-viz: error: {err}", file=sys.stderr)
         return 2

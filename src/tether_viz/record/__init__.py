@@ -1,9 +1,11 @@
 """Recorders: simulate() sinks that stream a run into Rerun (.rrd) and MCAP files.
 
->>> from tether_viz.record import RerunRecorder, McapRecorder            # doctest: +SKIP
->>> simulate(scenario, sinks=[RerunRecorder("x.rrd"), McapRecorder("x.mcap")])  # doctest: +SKIP
+>>> from tether_viz.record import McapRecorder, RecorderProcess, RerunRecorder           # doctest: +SKIP
+>>> simulate(scenario, sinks=[RecorderProcess(RerunRecorder("x.rrd"), McapRecorder("x.mcap"))])  # doctest: +SKIP
 
-Read them back with ``tether_viz.recording.load``. The names of topics and entities are in ``channels``.
+``RecorderProcess`` runs the recorders in a child process, as ``tether-viz run`` does, so that writing the
+files hardly holds up the run; the recorders also work as sinks on their own. Read the files back with
+``tether_viz.recording.load``. The names of topics and entities are in ``channels``.
 """
 
 
@@ -16,7 +18,11 @@ def __getattr__(name):  # lazy: importing rerun costs ~1 s, mcap almost nothing
         from tether_viz.record.mcap_log import McapRecorder
 
         return McapRecorder
+    if name == "RecorderProcess":
+        from tether_viz.record.process import RecorderProcess
+
+        return RecorderProcess
     raise AttributeError(name)
 
 
-__all__ = ["McapRecorder", "RerunRecorder"]
+__all__ = ["McapRecorder", "RecorderProcess", "RerunRecorder"]

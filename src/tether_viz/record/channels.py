@@ -28,10 +28,13 @@ KM = 1e-3
 
 MCAP_CHUNK_SIZE = 256 * 1024
 """Uncompressed bytes per MCAP chunk: a killed writer loses at most one open chunk (about 25 samples at N = 4,
-10 kB each). Larger chunks compress better: 256 KiB gives a 13 % smaller file than 64 KiB, and 1 MiB 1 % more."""
+10 kB each). Larger chunks compress better: 256 KiB gives a 15 % smaller file than 64 KiB, 1 MiB only 3 % less
+again (the default run)."""
 
-RRD_FLUSH_EVERY = 250
-"""Samples buffered by the Rerun recorder before they are sent as columns and flushed to disk."""
+RRD_FLUSH_EVERY = 1000
+"""Samples buffered by the Rerun recorder before they are sent as columns and flushed to disk: a killed run loses
+at most these (1000 s at the default 1 s step). Each batch is some 45 send_columns calls and a heat map, so
+batches of 1000 rather than 250 take a fifth less CPU and make a 9 % smaller file (the default run)."""
 
 # --- MCAP topics ------------------------------------------------------------------------------------------
 CAPSULE = "/capsule/state"

@@ -2,7 +2,7 @@
 
 mcap's own ``Writer`` builds every message record through half a dozen Python calls, about 3.5 µs a
 message; the default run writes 24,000 messages. Here a message is one ``struct.pack`` into the open
-chunk, and a chunk is compressed with zstd at level 1 (on these messages 3 % smaller than the level 3
+chunk, and a chunk is compressed with zstd at level 1 (on these messages 2 % smaller than the level 3
 ``Writer`` uses, and twice as fast). The file's layout is the one mcap's ``Writer`` gives (MCAP spec,
 https://mcap.dev/spec): magic, header; schemas, channels and metadata; chunks, each followed by its
 message indexes; data end; the summary (schemas, channels, statistics, chunk indexes, metadata indexes)

@@ -1,0 +1,240 @@
+"""RecorderProcess: a simulate() sink that runs recorders in a forked child process, fed with batches of samples.
+
+>>> simulate(scenario, [RecorderProcess(RerunRecorder("x.rrd"), McapRecorder("x.mcap"))])  # doctest: +SKIP
+
+The recorders' own work (about 130 µs a sample at N = 4) then runs on another core, and the simulating
+process only pays for the fork (its memory is shared copy-on-write: the pages the run then writes are
+copied, some 30 ms for the default run) and for stacking its samples into columns (``record.columns.stack``,
+about 5 µs a sample) and pickling them, ``SEND_EVERY`` at a time. A sender thread writes the pickled batches
+to the pipe, so the run never waits for the child: the run hands out its samples in bursts (hundreds in one
+integrator call while the steps are long), and the child catches up when the run slows down. The child is
+forked, so it starts at once with the modules and the recorders as they are here, and calls the recorders'
+``start``, ``write(columns)``, ``event``, ``finish`` and ``close`` in the order the run made them. ``close``
+sends what is left and waits until the child has closed the files.
+
+Crash safety: Ctrl-C reaches the whole process group; the child ignores it, and here it is held while a
+batch is stacked and queued, so the run ends "interrupted" and the files are finished whole. The child closes
+the files on SIGTERM, and when the pipe ends without a close (the simulating process was killed): every
+sample sent is then in files that open, and at most ``SEND_EVERY`` samples are lost. A recorder's error in
+the child is raised here as ``RecorderError`` with the child's traceback, at the next sample, event or close.
+Where there is no fork (Windows) the recorders run in this process.
+"""
+
+import contextlib
+import ctypes
+import multiprocessing
+import queue
+import signal
+import threading
+import time
+import traceback
+
+from multiprocessing.reduction import ForkingPickler
+
+from tether_viz.record.columns import stack
+
+SEND_EVERY = 50
+"""Samples stacked before they are sent to the recorder process (pickling a batch costs ~0.1 ms at N = 4)."""
+PIPE_BYTES = 1 << 20
+"""Bytes the pipe to the child holds (Linux's default limit for F_SETPIPE_SZ; 64 KiB otherwise): fewer waits of
+the sender thread, which then wakes less often."""
+
+
+class RecorderError(RuntimeError):
+    """A recorder failed in the recorder process."""
+
+
+class RecorderProcess:
+    """Run ``recorders`` (sinks with a ``write(columns)`` method: RerunRecorder, McapRecorder) in a child
+    process."""
+
+    def __init__(self, *recorders, send_every: int = SEND_EVERY):
+        self.recorders = recorders
+        self.send_every = max(1, int(send_every))
+        self.rows = []
+        self.process = None
+        self.local = False  # no fork here: the recorders run in this process
+        self.failed = False  # the child ended early (its error has been raised)
+        self.child_gone = threading.Event()  # set by the sender: the pipe is broken
+
+    # --- Sink -------------------------------------------------------------------------------------------
+    def start(self, scenario):
+        if "fork" not in multiprocessing.get_all_start_methods():
+            self.local = True
+            for r in self.recorders:
+                r.start(scenario)
+            return
+        import fcntl
+
+        ctx = multiprocessing.get_context("fork")
+        receive, self.pipe = ctx.Pipe(duplex=False)
+        try:
+            fcntl.fcntl(self.pipe.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        except (AttributeError, OSError):  # not Linux, or above the system's limit: the default size
+            pass
+        self.status, report = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(target=_serve, args=(self.recorders, scenario, receive, self.pipe, report),
+                                   name="tether_viz recorders")
+        _release_free_heap()
+        self.process.start()
+        receive.close()
+        report.close()
+        self.queue = queue.SimpleQueue()  # pickled messages for the sender thread; None: the end
+        self.sender = threading.Thread(target=self._send_queued, name="tether_viz recorders: sender", daemon=True)
+        self.sender.start()
+
+    def sample(self, s):
+        self.rows.append(s)
+        if len(self.rows) >= self.send_every:
+            self._send_rows()
+
+    def event(self, e):
+        self._send_rows()
+        self._send("event", e)
+
+    def finish(self, result):
+        self._send_rows()
+        self._send("finish", result)
+
+    def close(self):
+        """Send what is left and wait until the child has closed the files; raise its error if it had one.
+        Ctrl-C meanwhile is raised once the files are finished."""
+        if self.local:
+            try:
+                self._send_rows()
+            finally:
+                _close_all(self.recorders)
+            return
+        if self.process is None:
+            return
+        with self._sigint_held():
+            try:
+                if not self.failed:
+                    self._send_rows()
+                    self._send("close", None)
+            finally:
+                self.queue.put(None)
+                self.sender.join()
+                self.pipe.close()
+                self.process.join()
+                error = "" if self.failed else self._child_error()
+                self.status.close()
+                self.process = None
+        if error:
+            raise RecorderError(error)
+
+    # ----------------------------------------------------------------------------------------------------
+    def _send_rows(self):
+        if self.rows:
+            with self._sigint_held():
+                self._send("write", stack(self.rows))
+                self.rows = []
+
+    def _send(self, kind, arg):
+        if self.local:
+            for r in self.recorders:
+                getattr(r, kind)(arg)
+            return
+        if self.failed:
+            return
+        if self.child_gone.is_set():
+            self.failed = True
+            self.process.join()
+            raise RecorderError(self._child_error() or "the recorder process ended")
+        with self._sigint_held():
+            self.queue.put(ForkingPickler.dumps((kind, arg)))
+        time.sleep(0)  # the GIL to the sender now: the run's compiled calls would hold it for many batches
+
+    def _send_queued(self):
+        """The sender thread: write the queued messages to the pipe, waiting when it is full, so that the run
+        itself never waits (the child catches up when the run slows down)."""
+        while (data := self.queue.get()) is not None:
+            if self.child_gone.is_set():
+                continue
+            try:
+                self.pipe.send_bytes(data)
+            except OSError:  # BrokenPipeError: the child has ended
+                self.child_gone.set()
+
+    @contextlib.contextmanager
+    def _sigint_held(self):
+        """Ctrl-C (SIGINT) in this block is raised when it ends: a message cut short would garble the ones after
+        it, and a batch stacked but not sent would be lost (or sent twice)."""
+        previous = signal.getsignal(signal.SIGINT)
+        if self.local or previous is None or threading.current_thread() is not threading.main_thread():
+            yield  # no Python handler to defer; only the main thread is interrupted
+            return
+        caught = []
+        signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+            if caught:
+                signal.raise_signal(signal.SIGINT)  # to the handler it was meant for
+
+    def _child_error(self) -> str:
+        """What went wrong in the child, which has ended: its traceback, or its exit code ("" if none)."""
+        try:
+            error = self.status.recv() if self.status.poll() else ""
+        except (EOFError, OSError):
+            error = ""
+        code = self.process.exitcode
+        return error or (f"the recorder process ended with exit code {code}" if code else "")
+
+
+def _release_free_heap():
+    """Give the C heap's free pages back to the OS before the fork (glibc's malloc_trim): where the run then
+    allocates it gets fresh pages, not copies of pages it shares with the child (half the fork's cost)."""
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
+
+
+def _close_all(recorders):
+    """Close every recorder, then raise the first error."""
+    error = None
+    for r in recorders:
+        try:
+            r.close()
+        except BaseException as err:  # the others are closed all the same
+            error = error or err
+    if error is not None:
+        raise error
+
+
+def _serve(recorders, scenario, receive, send_end, report):
+    """The child: call the recorders with what arrives, then close them; report a traceback ("" if none)."""
+    send_end.close()  # the parent's end: the pipe then ends when the parent does
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _exit)
+    error = ""
+    try:
+        for r in recorders:
+            r.start(scenario)
+        while True:
+            try:
+                kind, arg = receive.recv()
+            except EOFError:  # the simulating process is gone: close what was written
+                break
+            if kind == "close":
+                break
+            for r in recorders:
+                getattr(r, kind)(arg)
+    except BaseException:  # reported to the parent
+        error = traceback.format_exc()
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # closing is not cut short
+        try:
+            _close_all(recorders)
+        except BaseException:
+            error = error or traceback.format_exc()
+        try:
+            report.send(error)
+        except OSError:  # the parent is gone
+            pass
+
+
+def _exit(signum, frame):
+    raise SystemExit(128 + signum)
