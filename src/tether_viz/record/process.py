@@ -2,9 +2,9 @@
 
 >>> simulate(scenario, [RecorderProcess(RerunRecorder("x.rrd"), McapRecorder("x.mcap"))])  # doctest: +SKIP
 
-The recorders' own work (about 130 µs a sample at N = 4) then runs on another core, and the simulating
+The recorders' own work (about 150 µs a sample at N = 4) then runs on another core, and the simulating
 process only pays for the fork (its memory is shared copy-on-write: the pages the run then writes are
-copied, some 30 ms for the default run) and for stacking its samples into columns (``record.columns.stack``,
+copied, some 35 ms for the default run) and for stacking its samples into columns (``record.columns.stack``,
 about 5 µs a sample) and pickling them, ``SEND_EVERY`` at a time. A sender thread writes the pickled batches
 to the pipe, so the run never waits for the child: the run hands out its samples in bursts (hundreds in one
 integrator call while the steps are long), and the child catches up when the run slows down. The child is

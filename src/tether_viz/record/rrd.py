@@ -43,7 +43,7 @@ HEATMAP_GAMMA = 0.5     # colour of ((T - min) / (max - min)) ** gamma: the soak
 TRAIL_POINTS = 120      # points in a trail
 TRAIL_SPACING_S = 10.0  # seconds between trail points
 BAR_EVERY_S = 10.0      # seconds between current-profile bar charts
-HEATMAP_EVERY = 4       # flushes between re-logs of the heat map (and at the end): each costs ~2 ms and ~0.3 MB
+HEATMAP_EVERY = 4       # flushes between re-logs of the heat map (and at the end): each costs ~2 ms and ~0.1 MB
 _STRIP_TYPE = rr.components.LineStrip3DBatch([]).as_arrow_array().type
 _TENSOR_TYPE = rr.components.TensorDataBatch(np.zeros(1)).as_arrow_array().type
 
