@@ -30,6 +30,9 @@ GOAL = 0.25
 BASELINE_MB = {4: (9.20, 6.47), 64: (22.38, 30.22)}
 """(.rrd, .mcap) sizes (MB) this script printed at commit 7492884, before the recorders were batched and moved
 into a child process: the files must not grow."""
+BEFORE_S = {4: (1.20, 2.27), 64: (11.18, 13.96)}
+"""(none, both) wall times (s) this script printed at commit 7492884, with both recorders in the simulating
+process and the simulation before its compiled stepping."""
 REPEATS = {4: 5, 64: 1}
 
 
@@ -100,6 +103,10 @@ def bench(links: int) -> tuple:
               f"{r['child']:6.3f} s; waited at the end {r['wait']:6.3f} s{busy}")
     before = BASELINE_MB[links]
     print(f"  .rrd {sizes[0]:6.2f} MB (before {before[0]:.2f})   .mcap {sizes[1]:6.2f} MB (before {before[1]:.2f})")
+    none_s, both_s = BEFORE_S[links]
+    print(f"  the recorders add {rows['both']['wall'] - base:.3f} s, {1e6 * (rows['both']['wall'] - base) / n:.0f} µs a "
+          f"sample (before: {both_s - none_s:.2f} s, {1e6 * (both_s - none_s) / n:.0f} µs a sample, on a "
+          f"{none_s:.2f} s run)")
     sys.stdout.flush()
     return rows, sizes
 
