@@ -1,7 +1,8 @@
 """Speed of the equations of motion and of whole runs on the paper's 20 km / 1 mm case.
 
 Prints, for N = 0, 4, 16, 64, 256 links: the time per right-hand-side evaluation (at a state in the
-dense atmosphere), the cost per link, and the wall time of the whole swing + reentry to 25 km.
+dense atmosphere, called from Python), the cost per link, the wall time of the whole swing + reentry to 25 km
+in this process (numba's cache already loaded) and the compiled stepper's right-hand-side evaluations.
 
     python benchmarks/bench_dynamics.py            # all N
     python benchmarks/bench_dynamics.py --rhs-only # only the right-hand side
@@ -14,6 +15,7 @@ import timeit
 import numpy as np
 
 from tether_viz.physics import chain as ch
+from tether_viz.physics import stepper
 from tether_viz.physics.atmosphere import atmosphere_model
 from tether_viz.scenario import from_dict
 from tether_viz.simulation import reentry_chain, simulate
@@ -47,21 +49,22 @@ def main():
         per_link = (t_rhs - base) / links if links else float("nan")
         wall = evals = peak = float("nan")
         if not args.rhs_only:
-            calls = [0]
-            original = ch.derivatives
+            simulate(scenario(links))  # numba's cache loaded
+            made = []
+            original = stepper.Stepper.__init__
 
-            def counted(t, y, c):
-                calls[0] += 1
-                return original(t, y, c)
+            def counted(self, *a, **k):
+                original(self, *a, **k)
+                made.append(self)
 
-            ch.derivatives = counted
+            stepper.Stepper.__init__ = counted
             try:
                 t0 = time.perf_counter()
                 result = simulate(scenario(links))
                 wall = time.perf_counter() - t0
             finally:
-                ch.derivatives = original
-            evals, peak = calls[0], result.summary["peak_heat_flux_W_m2"]
+                stepper.Stepper.__init__ = original
+            evals, peak = sum(s.evaluations for s in made), result.summary["peak_heat_flux_W_m2"]
         print(f"{links:5d} {t_rhs:10.1f} {per_link:9.2f} {wall:9.2f} {evals:10.0f} {peak:14.6g}", flush=True)
 
 
