@@ -186,3 +186,18 @@ def test_the_network_guard_catches_a_pymsis_download():
     """Without indices pymsis fetches them; under the guard that fails, so the tests above are offline."""
     with pytest.raises(AssertionError, match="network access attempted"):
         pymsis.calculate(np.datetime64("2031-01-01T00:00"), 0.0, 0.0, 100.0)
+
+
+def test_a_band_refresh_is_the_whole_table_inside_the_band_and_the_old_one_outside():
+    """``at(..., band_m=(low, high))``: at every node inside the band the values are pymsis's for the new time
+    and place (as a whole new table's, to 1e-12), outside it they are the previous table's, unchanged."""
+    old = Msis(epoch=EPOCH, t_s=0.0, latitude_deg=10.0, longitude_deg=20.0, **MODERATE)
+    new = old.at(600.0, -35.0, 120.0, band_m=(62e3, 151e3))
+    whole = old.at(600.0, -35.0, 120.0)
+    nodes = STEP_M * np.arange(int(TOP_M / STEP_M) + 1)
+    inside = (nodes >= 62e3) & (nodes <= 151e3)
+    for g, w, o in zip(new.properties(nodes), whole.properties(nodes), old.properties(nodes)):
+        np.testing.assert_allclose(g[inside], w[inside], rtol=1e-12)
+        np.testing.assert_allclose(g[nodes < 61e3], o[nodes < 61e3], rtol=1e-12)
+        np.testing.assert_allclose(g[nodes > 152e3], o[nodes > 152e3], rtol=1e-12)
+    assert not np.allclose(whole.properties(nodes)[0][inside], old.properties(nodes)[0][inside], rtol=1e-3)

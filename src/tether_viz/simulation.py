@@ -95,6 +95,9 @@ NRLMSIS_REFRESH_S = 5.0
 """How often (s) NRLMSIS's altitude table is remade where the capsule is. Along circular ground tracks a table
 5 s old is within 0.54 % of pymsis at 80-150 km (benchmarks/bench_msis.py); on a 51.6° entry the logged density
 is within 1.4 % of pymsis everywhere (10 s: 2.7 %; tests/test_simulate_msis.py holds it under 2 %)."""
+NRLMSIS_BAND_FACTOR, NRLMSIS_SPEED_BOUND, NRLMSIS_MARGIN_M = 1.5, 12e3, 20e3
+"""A refresh remakes the table within ±(1.5 tether lengths + 5 s × 12 km/s + 20 km) of the capsule's altitude:
+no node of the chain (a line stretched 50 %, faster than escape speed) leaves that band before the next one."""
 WGS84_FLATTENING = 1.0 / 298.257223563
 """WGS 84 flattening (NIMA TR8350.2, Table 3.1): geocentric to geodetic latitude for NRLMSIS."""
 SWING_RTOL = 1e-10
@@ -366,16 +369,22 @@ class _Air:
 
             self.msis = msis
             f107, f107a, ap = scenario.space_weather
-            self.base = msis.Msis(f107, f107a, ap, scenario.epoch)
+            self.table = msis.Msis(f107, f107a, ap, scenario.epoch)
+            self.first = True
 
     def at(self, t: float, r: np.ndarray):
-        """The model tabulated at time t (s) over the point under the inertial position r (m)."""
+        """The model tabulated at time t (s) over the point under the capsule's inertial position r (m): the whole
+        table at the first call, then the band of altitudes the chain can reach before the next refresh."""
         sc = self.scenario
         lat, lon = geocentric(float(r[0]), float(r[1]), float(r[2]), self.era0 + sc.earth_rotation * t)
         geodetic = math.degrees(math.atan(math.tan(lat) / (1.0 - WGS84_FLATTENING) ** 2))
-        table = self.base.at(t, geodetic, math.degrees(lon),
-                             altitude_offset_m=float(self.msis.sphere_offset_m(geodetic, sc.earth_radius)))
-        return table if sc.density_scale == 1.0 else Scaled(table, sc.density_scale)
+        altitude = float(np.linalg.norm(r)) - sc.earth_radius
+        reach = NRLMSIS_BAND_FACTOR * sc.tether_length + NRLMSIS_REFRESH_S * NRLMSIS_SPEED_BOUND + NRLMSIS_MARGIN_M
+        self.table = self.table.at(t, geodetic, math.degrees(lon),
+                                   altitude_offset_m=float(self.msis.sphere_offset_m(geodetic, sc.earth_radius)),
+                                   band_m=None if self.first else (altitude - reach, altitude + reach))
+        self.first = False
+        return self.table if sc.density_scale == 1.0 else Scaled(self.table, sc.density_scale)
 
 
 def _break(run: _Run, reentry: _Phase, t: float, y: np.ndarray) -> tuple[_Phase, np.ndarray]:

@@ -191,14 +191,26 @@ class Msis:
     longitude_deg: float = 0.0
     version: float = 2.1
     altitude_offset_m: float = 0.0
+    band_m: tuple[float, float] | None = None
+    _previous: Msis | None = field(default=None, repr=False, compare=False)
     _intercept: FloatArray = field(init=False, repr=False, compare=False)
     _slope: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        geodetic = np.maximum(_NODES_M + self.altitude_offset_m, 0.0)
+        nodes = slice(None)
+        if self.band_m is not None and self._previous is not None:  # remake the band, keep the rest
+            low, high = self.band_m
+            nodes = slice(max(0, int(low * _INV_STEP)), min(_NODES_M.size, int(np.ceil(high * _INV_STEP)) + 1))
+            previous = self._previous
+            values = previous._intercept + previous._slope * np.arange(_NODES_M.size)
+            object.__setattr__(self, "_previous", None)  # no chain of old tables
+        else:
+            values = np.empty((3, _NODES_M.size))
+        geodetic = np.maximum(_NODES_M[nodes] + self.altitude_offset_m, 0.0)
         rho, t, mfp = msis_profile(self.epoch, self.t_s, self.latitude_deg, self.longitude_deg, geodetic,
                                    self.f107_sfu, self.f107a_sfu, self.ap, self.version)
-        intercept, slope = _lines(np.stack((np.log(rho), np.log(mfp), t)))
+        values[:, nodes] = np.log(rho), np.log(mfp), t
+        intercept, slope = _lines(values)
         object.__setattr__(self, "_intercept", intercept)
         object.__setattr__(self, "_slope", slope)
 
@@ -214,12 +226,17 @@ class Msis:
         return cls(epoch=epoch, **indices, **place)
 
     def at(self, t_s: float, latitude_deg: float, longitude_deg: float,
-           altitude_offset_m: float | None = None) -> Msis:
+           altitude_offset_m: float | None = None, band_m: tuple[float, float] | None = None) -> Msis:
         """A copy whose table is for ``epoch + t_s`` [s] at geodetic latitude / longitude [deg] (one pymsis
-        call); ``altitude_offset_m`` [m] as the class docstring, ``None`` keeps this one's."""
+        call); ``altitude_offset_m`` [m] as the class docstring, ``None`` keeps this one's. ``band_m`` (low,
+        high) [m]: remake the table only at the nodes between (a refresh along a track, where nothing goes
+        outside the band before the next one: 600 nodes instead of 4001, a tenth of the cost); elsewhere the
+        lines stay this table's."""
         offset = self.altitude_offset_m if altitude_offset_m is None else float(altitude_offset_m)
         return dataclasses.replace(self, t_s=float(t_s), latitude_deg=float(latitude_deg),
-                                   longitude_deg=float(longitude_deg), altitude_offset_m=offset)
+                                   longitude_deg=float(longitude_deg), altitude_offset_m=offset,
+                                   band_m=None if band_m is None else (float(band_m[0]), float(band_m[1])),
+                                   _previous=self)
 
     def properties(self, altitude_m: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Density [kg/m^3], temperature [K] and mean free path [m] at altitude(s) [m], from the table."""
