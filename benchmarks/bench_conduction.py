@@ -1,4 +1,5 @@
-"""Timings of the heat-shield conduction solver (run: python benchmarks/bench_conduction.py)."""
+"""Timings of the heat-shield conduction solver (run: python benchmarks/bench_conduction.py): the numpy/LAPACK
+reference (``conduction``) and the compiled march the simulator uses (``conduction_compiled``)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ import timeit
 
 import numpy as np
 
-from tether_viz.physics.conduction import TABLE1_LAYERS, make_grid, march, step
+from tether_viz.physics import conduction_compiled
+from tether_viz.physics.conduction import STEFAN_BOLTZMANN_W_M2K4, TABLE1_LAYERS, make_grid, march, step
 
 EMISSIVITY = 0.85  # Kornuta et al. Sec. II.E
 T0 = 294.0  # K, Kornuta et al. Sec. II.E
@@ -44,6 +46,13 @@ def main() -> None:
             f"march, 800 s pulse, max_dt = {max_dt} s ({n_steps} steps): {elapsed:7.1f} ms "
             f"({elapsed * 1e3 / n_steps:5.1f} us/step)"
         )
+    steps = np.arange(0.0, 801.0, 1.0)
+    q = np.interp(steps, times, flux)
+    args = (np.full(grid.x.size, T0), steps, q, EMISSIVITY * STEFAN_BOLTZMANN_W_M2K4, grid.heat_capacity,
+            grid._conductance_sum, grid._minus_conductance)
+    conduction_compiled.march(*args)
+    elapsed = best_us(lambda: conduction_compiled.march(*args), 3, repeat=3) / 1e3
+    print(f"compiled march, 800 s pulse, 1 s steps (800 steps): {elapsed:7.2f} ms ({elapsed * 1e3 / 800:5.1f} us/step)")
 
 
 if __name__ == "__main__":
