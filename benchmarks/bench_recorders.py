@@ -9,10 +9,16 @@ The recorders run as ``tether-viz run`` runs them: in a child process (``record.
 Goal (issue 4): on the default run both recorders add at most 25 % to the wall time, and the files are no
 larger than before (BASELINE_MB). The script says whether the goal is met, or by how much it is missed and
 why: the extra CPU time of the simulating process, and the wait at the end for the recorder process.
+
+The same goal holds for ``tether-viz run`` as a whole process (its imports, the recorder process's own imports,
+the run, the wait for the files): ``tether-viz run -q`` against ``tether-viz run -q --no-rrd --no-mcap``, best of
+WHOLE_REPEATS each, alternated; the script says whether it is met, or by how much it is missed and why.
 """
 
 import os
 import resource
+import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -34,6 +40,10 @@ BEFORE_S = {4: (1.20, 2.27), 64: (11.18, 13.96)}
 """(none, both) wall times (s) this script printed at commit 7492884, with both recorders in the simulating
 process and the simulation before its compiled stepping."""
 REPEATS = {4: 5, 64: 1}
+WHOLE_REPEATS = 3
+WHOLE_BEFORE_S = (1.25, 2.0)
+"""(none, both) wall times (s) of the whole ``tether-viz run -q`` at commit f302798, with the recorder process
+forked at the run's start, after the parent had imported rerun and the recorders."""
 
 
 class Clock:
@@ -140,9 +150,48 @@ def verdict(rows: dict, sizes: tuple, links: int) -> str:
     return f"goal NOT met: {head}"
 
 
+def whole_process() -> dict:
+    """{"none" | "both": (wall s, CPU s of the process and its recorder process, CPU s of other processes)} of
+    ``tether-viz run -q``, the best wall time of WHOLE_REPEATS, alternated."""
+    exe = shutil.which("tether-viz")
+    cmd = [exe] if exe else [sys.executable, "-m", "tether_viz"]
+    best = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        args = {"none": ["--no-rrd", "--no-mcap"], "both": ["--rrd", f"{tmp}/x.rrd", "--mcap", f"{tmp}/x.mcap"]}
+        for _ in range(WHOLE_REPEATS):
+            for label, extra in args.items():
+                busy, cpu, t0 = others_busy_s(), cpu_s(resource.RUSAGE_CHILDREN), time.perf_counter()
+                subprocess.run([*cmd, "run", "-q", *extra], check=True, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+                wall, cpu = time.perf_counter() - t0, cpu_s(resource.RUSAGE_CHILDREN) - cpu
+                if label not in best or wall < best[label][0]:
+                    best[label] = (wall, cpu, max(0.0, others_busy_s() - busy - cpu))
+    return best
+
+
+def whole_verdict(best: dict, rows: dict) -> str:
+    """Whether the whole-process goal is met, or by how much it is missed and why (``rows``: bench(4)'s)."""
+    (none, none_cpu, none_others), (both, both_cpu, both_others) = best["none"], best["both"]
+    share = both / none - 1
+    head = (f"tether-viz run -q: {none:.2f} s without recordings, {both:.2f} s with both (+{100 * share:.1f} %, the "
+            f"goal: at most +{100 * GOAL:.0f} %; before: {WHOLE_BEFORE_S[0]:.2f} s and {WHOLE_BEFORE_S[1]:.2f} s); "
+            f"CPU {none_cpu:.2f} s and {both_cpu:.2f} s on {os.cpu_count()} cores")
+    if share <= GOAL:
+        return f"whole process: goal met: {head}"
+    why = [f"the recordings cost {both_cpu - none_cpu:.2f} s more CPU (the recorder process imports rerun, mcap and "
+           f"numpy while this one imports the simulator, then writes: {rows['both']['child']:.2f} s), and the run "
+           f"waits {rows['both']['wait']:.2f} s at its end for the last batches"]
+    if max(none_others, both_others) > 0.05 * none:
+        why.append("other processes were using the CPU: measure again on a quiet machine")
+    return (f"whole process: goal NOT met, missed by {100 * (share - GOAL):.1f} points: {head}. Why: "
+            + "; ".join(why))
+
+
 if __name__ == "__main__":
     rows, sizes = bench(4)
     print(verdict(rows, sizes, 4))
+    print(whole_verdict(whole_process(), rows))
+    sys.stdout.flush()
     rows64, sizes64 = bench(64)
     print(f"N = 64: both recorders add {100 * (rows64['both']['wall'] / rows64['none']['wall'] - 1):.1f} %; "
           + ("files not larger" if all(a <= b for a, b in zip(sizes64, BASELINE_MB[64])) else "files larger"))

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -534,3 +535,75 @@ def test_recorder_process_ctrl_c_gives_finalised_files(tmp_path):
     for path in (rrd, mcap):
         rec = recording.load_recording(path)
         assert rec.complete and rec.result.summary["stop_reason"] == "interrupted" and len(rec.result.t) == int(n)
+
+
+# --- the recorder process forked early, as tether-viz run does it --------------------------------------------
+EARLY = ("tether_viz.record.rrd:RerunRecorder", "tether_viz.record.mcap_log:McapRecorder")
+
+
+def test_early_recorder_process_writes_what_the_recorders_write_here(tmp_path):
+    sc = from_dict(SHORT)
+    simulate(sc, [McapRecorder(tmp_path / "here.mcap")])
+    recorders = RecorderProcess.early(*EARLY)
+    recorders.make((tmp_path / "early.rrd",), (tmp_path / "early.mcap",))
+    result = simulate(sc, [recorders])
+    assert raw_messages(tmp_path / "early.mcap") == raw_messages(tmp_path / "here.mcap")
+    rec = recording.load_recording(tmp_path / "early.rrd")
+    assert rec.complete and rec.result.events == result.events
+    np.testing.assert_array_equal(rec.result.altitude, result.altitude)
+
+
+def test_early_recorder_process_closed_before_the_run_ends_and_writes_nothing(tmp_path):
+    for make in (False, True):
+        recorders = RecorderProcess.early(*EARLY)
+        if make:
+            recorders.make((tmp_path / "x.rrd",), (tmp_path / "x.mcap",))
+        process = recorders.process
+        recorders.close()
+        assert not process.is_alive() and not list(tmp_path.iterdir())
+
+
+def test_early_recorder_process_error_is_raised_in_the_run(tmp_path):
+    (tmp_path / "file").write_text("")
+    recorders = RecorderProcess.early(EARLY[1])
+    recorders.make((tmp_path / "file" / "x.mcap",))  # its folder is a file
+    with pytest.raises(RecorderError, match="Traceback") as err:
+        simulate(from_dict(SHORT), [recorders])
+    assert "in start" in str(err.value)
+
+
+def test_cli_run_with_a_bad_scenario_writes_nothing_and_leaves_no_process(tmp_path):
+    (tmp_path / "bad.toml").write_text("bad = 1\n")
+    proc = subprocess.run([sys.executable, "-m", "tether_viz", "run", "bad.toml"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120)  # the recorder process would keep the pipe open, and it waits
+    assert proc.returncode == 2 and "unknown key" in proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+EARLY_KILL_SCRIPT = textwrap.dedent("""
+    import os, signal, sys
+    from tether_viz.record.process import RecorderProcess
+
+    recorders = RecorderProcess.early("tether_viz.record.rrd:RerunRecorder")
+    print(recorders.process.pid, flush=True)
+    os.kill(os.getpid(), signal.SIGKILL)
+""")
+
+
+def running(pid: int) -> bool:
+    """Whether the process pid runs Python with this package (not ended, nor a zombie: no cmdline)."""
+    try:
+        return b"tether_viz" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux's /proc")
+def test_early_recorder_process_ends_when_the_parent_is_killed_before_the_run():
+    proc = subprocess.run([sys.executable, "-c", EARLY_KILL_SCRIPT], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -signal.SIGKILL
+    pid = int(proc.stdout)
+    deadline = time.monotonic() + 30
+    while running(pid):
+        assert time.monotonic() < deadline, "the recorder process is still there"
+        time.sleep(0.1)

@@ -49,21 +49,31 @@ def tether_verdict(summary) -> str:
     return ""
 
 
-def _recorders(args, scenario):
-    """The recorder sinks asked for by --rrd/--mcap/--no-rrd/--no-mcap (default: both, under recordings/), in a
-    child process (``record.process``) so that the run is not held up by writing them."""
-    sinks, paths = [], []
+RECORDERS = {"rrd": "tether_viz.record.rrd:RerunRecorder", "mcap": "tether_viz.record.mcap_log:McapRecorder"}
+"""The recorder class of each recording kind (--rrd, --mcap)."""
+
+
+def _kinds(args) -> list:
+    """The recordings asked for by --no-rrd/--no-mcap (default: both)."""
+    return [kind for kind in RECORDERS if not getattr(args, f"no_{kind}")]
+
+
+def _recorder_process(args):
+    """The recorder process of ``run`` (``record.process``), forked now, before this process imports numpy and
+    the simulator, so that it imports the recorders meanwhile and the run is not held up by writing them; None
+    if no recording is asked for."""
+    if not _kinds(args):
+        return None
+    from tether_viz.record.process import RecorderProcess
+
+    return RecorderProcess.early(*(RECORDERS[kind] for kind in _kinds(args)))
+
+
+def _recording_paths(args, scenario) -> list:
+    """The paths given by --rrd/--mcap (default: under recordings/, named after the scenario), created empty if
+    they are not there."""
     stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario.name) or "run"
-    if not args.no_rrd:
-        from tether_viz.record.rrd import RerunRecorder
-
-        paths.append(Path(args.rrd or f"recordings/{stem}.rrd"))
-        sinks.append(RerunRecorder(paths[-1]))
-    if not args.no_mcap:
-        from tether_viz.record.mcap_log import McapRecorder
-
-        paths.append(Path(args.mcap or f"recordings/{stem}.mcap"))
-        sinks.append(McapRecorder(paths[-1]))
+    paths = [Path(getattr(args, kind) or f"recordings/{stem}.{kind}") for kind in _kinds(args)]
     for path in paths:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -71,11 +81,7 @@ def _recorders(args, scenario):
                 pass
         except OSError as err:
             raise RecorderPathError(f"cannot write the recording {path}: {err.strerror}") from None
-    if not sinks:
-        return [], paths
-    from tether_viz.record.process import RecorderProcess
-
-    return [RecorderProcess(*sinks)], paths
+    return paths
 
 
 class RecorderPathError(Exception):
@@ -126,11 +132,13 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from tether_viz.simulation import simulate
-
     scenario = _scenario(args.scenario)
-    sinks, written = _recorders(args, scenario)
+    written = _recording_paths(args, scenario)
+    sinks = [args.recorders] if args.recorders else []
+    if args.recorders:
+        args.recorders.make(*((path,) for path in written))
     from tether_viz.record.progress import ProgressBar
+    from tether_viz.simulation import simulate
 
     result = simulate(scenario, sinks=[ProgressBar(enabled=not args.quiet), *sinks])
     for path in written:
@@ -438,6 +446,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.recorders = _recorder_process(args) if args.func is cmd_run else None
+    try:
+        return _call(args)
+    finally:
+        if args.recorders:
+            args.recorders.close()  # the run did not go ahead: the recorder process ends (simulate closed it)
+
+
+def _call(args) -> int:
+    """The command's exit code, with its errors printed."""
     from tether_viz.record.process import RecorderError  # after parsing: `--help` needs none of the package
     from tether_viz.scenario import ScenarioError
 

@@ -2,13 +2,22 @@
 
 >>> simulate(scenario, [RecorderProcess(RerunRecorder("x.rrd"), McapRecorder("x.mcap"))])  # doctest: +SKIP
 
+or forked before this process imports the simulator and rerun, as ``tether-viz run`` does:
+
+>>> recorders = RecorderProcess.early("tether_viz.record.rrd:RerunRecorder")  # doctest: +SKIP
+>>> recorders.make(("x.rrd",))                                                 # doctest: +SKIP
+>>> simulate(scenario, [recorders])                                            # doctest: +SKIP
+
 The recorders' own work (about 150 µs a sample at N = 4) then runs on another core, and the simulating
 process only pays for the fork (its memory is shared copy-on-write: the pages the run then writes are
 copied, some 35 ms for the default run) and for stacking its samples into columns (``record.columns.stack``,
 about 5 µs a sample) and pickling them, ``SEND_EVERY`` at a time. A sender thread writes the pickled batches
 to the pipe, so the run never waits for the child: the run hands out its samples in bursts (hundreds in one
 integrator call while the steps are long), and the child catches up when the run slows down. The child is
-forked, so it starts at once with the modules and the recorders as they are here, and calls the recorders'
+forked in ``start``, so it starts at once with the modules and the recorders as they are here; or it is forked
+``early``, before this process imports the simulator (``tether-viz run``): it then imports the recorders' modules
+(rerun alone takes 0.3 s) on another core while this process imports its own, and makes the recorders itself
+from the arguments ``make`` sends, so this process never imports rerun. It calls the recorders'
 ``start``, ``write(columns)``, ``event``, ``finish`` and ``close`` in the order the run made them. ``close``
 sends what is left and waits until the child has closed the files.
 
@@ -17,11 +26,14 @@ batch is stacked and queued, so the run ends "interrupted" and the files are fin
 the files on SIGTERM, and when the pipe ends without a close (the simulating process was killed): every
 sample sent is then in files that open, and at most ``SEND_EVERY`` samples are lost. A recorder's error in
 the child is raised here as ``RecorderError`` with the child's traceback, at the next sample, event or close.
+Closed before ``start`` (the run did not go ahead), the child is ended at once: it has opened no file.
 Where there is no fork (Windows) the recorders run in this process.
 """
 
 import contextlib
 import ctypes
+import importlib
+import os
 import multiprocessing
 import queue
 import signal
@@ -31,13 +43,14 @@ import traceback
 
 from multiprocessing.reduction import ForkingPickler
 
-from tether_viz.record.columns import stack
-
 SEND_EVERY = 50
 """Samples stacked before they are sent to the recorder process (pickling a batch costs ~0.1 ms at N = 4)."""
 PIPE_BYTES = 1 << 20
 """Bytes the pipe to the child holds (Linux's default limit for F_SETPIPE_SZ; 64 KiB otherwise): fewer waits of
 the sender thread, which then wakes less often."""
+PRELOAD = ("tether_viz.scenario", "tether_viz.physics.conduction")
+"""What an ``early`` child imports besides the recorders' modules, for their ``start``: the pickled Scenario's
+modules and the heat shield's grid (about 0.3 s, numba and scipy)."""
 
 
 class RecorderError(RuntimeError):
@@ -50,38 +63,39 @@ class RecorderProcess:
 
     def __init__(self, *recorders, send_every: int = SEND_EVERY):
         self.recorders = recorders
+        self.names = ()  # the recorder classes an early child makes
         self.send_every = max(1, int(send_every))
         self.rows = []
         self.process = None
-        self.local = False  # no fork here: the recorders run in this process
+        self.local = "fork" not in multiprocessing.get_all_start_methods()  # the recorders run in this process
+        self.started = False
         self.failed = False  # the child ended early (its error has been raised)
         self.child_gone = threading.Event()  # set by the sender: the pipe is broken
 
+    @classmethod
+    def early(cls, *names: str, send_every: int = SEND_EVERY) -> "RecorderProcess":
+        """Fork the child now: it imports the recorder classes ``names`` ("module:Class") at once, and makes them
+        when ``make`` sends their arguments."""
+        self = cls(send_every=send_every)
+        self.names = names
+        if not self.local:
+            self._fork((), names)
+        return self
+
+    def make(self, *args: tuple):
+        """Make the recorders named in ``early``, one tuple of arguments each (in the child)."""
+        if self.local:
+            self.recorders = tuple(_load(name)(*a) for name, a in zip(self.names, args))
+        else:
+            self._send("make", args)
+
     # --- Sink -------------------------------------------------------------------------------------------
     def start(self, scenario):
-        if "fork" not in multiprocessing.get_all_start_methods():
-            self.local = True
-            for r in self.recorders:
-                r.start(scenario)
-            return
-        import fcntl
-
-        ctx = multiprocessing.get_context("fork")
-        receive, self.pipe = ctx.Pipe(duplex=False)
-        try:
-            fcntl.fcntl(self.pipe.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
-        except (AttributeError, OSError):  # not Linux, or above the system's limit: the default size
-            pass
-        self.status, report = ctx.Pipe(duplex=False)
-        self.process = ctx.Process(target=_serve, args=(self.recorders, scenario, receive, self.pipe, report),
-                                   name="tether_viz recorders")
-        _release_free_heap()
-        self.process.start()
-        receive.close()
-        report.close()
-        self.queue = queue.SimpleQueue()  # pickled messages for the sender thread; None: the end
-        self.sender = threading.Thread(target=self._send_queued, name="tether_viz recorders: sender", daemon=True)
-        self.sender.start()
+        if self.process is None and not self.local:
+            _release_free_heap()
+            self._fork(self.recorders, ())
+        self.started = True
+        self._send("start", scenario)
 
     def sample(self, s):
         self.rows.append(s)
@@ -109,7 +123,9 @@ class RecorderProcess:
             return
         with self._sigint_held():
             try:
-                if not self.failed:
+                if not self.started:
+                    self.process.kill()  # the recorders open their files in start: there is nothing to close
+                elif not self.failed:
                     self._send_rows()
                     self._send("close", None)
             finally:
@@ -117,15 +133,37 @@ class RecorderProcess:
                 self.sender.join()
                 self.pipe.close()
                 self.process.join()
-                error = "" if self.failed else self._child_error()
+                error = self._child_error() if self.started and not self.failed else ""
                 self.status.close()
                 self.process = None
         if error:
             raise RecorderError(error)
 
     # ----------------------------------------------------------------------------------------------------
+    def _fork(self, recorders, names):
+        """Start the child with ``recorders``, or with the recorder classes ``names`` to import, and the sender."""
+        import fcntl
+
+        ctx = multiprocessing.get_context("fork")
+        receive, self.pipe = ctx.Pipe(duplex=False)
+        try:
+            fcntl.fcntl(self.pipe.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        except (AttributeError, OSError):  # not Linux, or above the system's limit: the default size
+            pass
+        self.status, report = ctx.Pipe(duplex=False)
+        self.process = ctx.Process(target=_serve, args=(recorders, names, receive, self.pipe, report),
+                                   name="tether_viz recorders")
+        self.process.start()
+        receive.close()
+        report.close()
+        self.queue = queue.SimpleQueue()  # pickled messages for the sender thread; None: the end
+        self.sender = threading.Thread(target=self._send_queued, name="tether_viz recorders: sender", daemon=True)
+        self.sender.start()
+
     def _send_rows(self):
         if self.rows:
+            from tether_viz.record.columns import stack  # here: numpy is not imported before an early fork
+
             with self._sigint_held():
                 self._send("write", stack(self.rows))
                 self.rows = []
@@ -204,15 +242,25 @@ def _close_all(recorders):
         raise error
 
 
-def _serve(recorders, scenario, receive, send_end, report):
-    """The child: call the recorders with what arrives, then close them; report a traceback ("" if none)."""
+def _load(name: str):
+    """The class "module:Class"."""
+    module, _, qualname = name.partition(":")
+    return getattr(importlib.import_module(module), qualname)
+
+
+def _serve(recorders, names, receive, send_end, report):
+    """The child: import the classes ``names`` (if any) and make them when told, call the recorders with what
+    arrives, then close them; report a traceback ("" if none)."""
     send_end.close()  # the parent's end: the pipe then ends when the parent does
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _exit)
     error = ""
     try:
-        for r in recorders:
-            r.start(scenario)
+        if names:  # numpy is not imported yet: no BLAS threads, the child does no linear algebra
+            os.environ["OPENBLAS_NUM_THREADS"] = "1"
+        classes = [_load(name) for name in names]
+        for module in PRELOAD if names else ():
+            importlib.import_module(module)
         while True:
             try:
                 kind, arg = receive.recv()
@@ -220,6 +268,9 @@ def _serve(recorders, scenario, receive, send_end, report):
                 break
             if kind == "close":
                 break
+            if kind == "make":
+                recorders = [cls(*a) for cls, a in zip(classes, arg)]
+                continue
             for r in recorders:
                 getattr(r, kind)(arg)
     except BaseException:  # reported to the parent
