@@ -1,10 +1,11 @@
 """Run a scenario: swing, release, reentry; hand each sample to the sinks as the integration goes.
 
-``simulate(scenario, sinks)`` steps a scipy solver one step at a time (the swing with DOP853, the
-reentry with ``[run] method``), on the rigid model or the elastic one (``physics.reentry``). Within every step it
-emits the samples that fall on the output grid (``t = k · output_step``, interpolated on the step's
-dense output) and the events located in the step (brentq on the dense output), so a sink sees the run
-as it is integrated. A sink is any object with the methods of ``Sink``.
+``simulate(scenario, sinks)`` integrates the swing (DOP853) and the reentry (``[run] method``) on the rigid model
+or the elastic one (``physics.reentry``), in chunks of steps from ``physics.stepper`` (compiled, up to 256 steps a
+chunk; or one scipy step a chunk with ``[run] stepping = "scipy"``). For every chunk it locates the events
+(brentq on the dense output), marches the tether and the heat shield, and emits the samples that fall on the
+output grid (``t = k · output_step``, on the dense output), so a sink sees the run as it is integrated. A sink is
+any object with the methods of ``Sink``.
 """
 
 import dataclasses
