@@ -6,8 +6,10 @@ bound or its stop test (a capsule radius or a coordinate passing a value), so th
 Python (scipy's step, its dense output, the simulator's bookkeeping) is gone from the hot loop. The step
 control is scipy's (``scipy.integrate._ivp.rk``: the same initial step, error norms, safety factor 0.9,
 step factors 0.2-10, no growth right after a rejection) and so are the tableaus and the dense-output
-polynomials, which are read from scipy itself; ``tests/test_stepper.py`` holds the two step sequences and
-their dense outputs equal to round-off. The right-hand sides are autonomous: the stage times are not used.
+polynomials, which are read from scipy itself. ``tests/test_stepper.py`` holds the first step to the bit;
+after it the error estimate's round-off (a difference of nearly equal stages, summed in another order than BLAS
+sums it) moves the step sizes at about 1e-9, and the test holds both solutions converging to one motion
+(``docs/modelling.md``). The right-hand sides are autonomous: the stage times are not used.
 """
 
 import math
