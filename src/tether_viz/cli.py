@@ -1,6 +1,7 @@
 """The ``tether-viz`` command line: parse, load, run, print. No physics here."""
 
 import argparse
+import gc
 import json
 import math
 import sys
@@ -140,6 +141,7 @@ def cmd_run(args) -> int:
     from tether_viz.record.progress import ProgressBar
     from tether_viz.simulation import simulate
 
+    gc.freeze()  # what the imports made lives to the end: the collector need not walk it again
     result = simulate(scenario, sinks=[ProgressBar(enabled=not args.quiet), *sinks])
     for path in written:
         print(f"tether-viz: wrote {path}", file=sys.stderr)

@@ -31,6 +31,7 @@ Where there is no fork (Windows) the recorders run in this process.
 """
 
 import contextlib
+import gc
 import ctypes
 import importlib
 import os
@@ -261,6 +262,7 @@ def _serve(recorders, names, receive, send_end, report):
         classes = [_load(name) for name in names]
         for module in PRELOAD if names else ():
             importlib.import_module(module)
+        gc.freeze()  # the imports' objects: the collector need not walk them again
         while True:
             try:
                 kind, arg = receive.recv()
