@@ -15,6 +15,7 @@ An exception raised by ``fn`` (or a Ctrl+C here) cancels the tasks not yet start
 results already handed to ``on_result`` stay handed.
 """
 
+import gc
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -63,7 +64,8 @@ def run_tasks(fn, tasks, workers: int | None = None, scheduler=None, progress: b
 
 
 def _run_local(fn, tasks, workers, done):
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)))
+    # each worker freezes the objects it starts with (the imports): its collector then walks only what runs make
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=gc.freeze)
     try:
         futures = {pool.submit(fn, *task): i for i, task in enumerate(tasks)}
         for fut in as_completed(futures):
