@@ -96,7 +96,7 @@ NRLMSIS_REFRESH_S = 5.0
 """How often (s) NRLMSIS's altitude table is remade where the capsule is. Along circular ground tracks a table
 5 s old is within 0.54 % of pymsis at 80-150 km (benchmarks/bench_msis.py); on a 51.6° entry the logged density
 is within 1.4 % of pymsis everywhere (10 s: 2.7 %; tests/test_simulate_msis.py holds it under 2 %)."""
-NRLMSIS_BAND_FACTOR, NRLMSIS_SPEED_BOUND, NRLMSIS_MARGIN_M = 1.5, 12e3, 20e3
+NRLMSIS_BAND_FACTOR, NRLMSIS_SPEED_BOUND_M_S, NRLMSIS_MARGIN_M = 1.5, 12e3, 20e3
 """A refresh remakes the table within ±(1.5 tether lengths + 5 s × 12 km/s + 20 km) of the capsule's altitude:
 no node of the chain (a line stretched 50 %, faster than escape speed) leaves that band before the next one."""
 WGS84_FLATTENING = 1.0 / 298.257223563
@@ -192,7 +192,7 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
             stop = _first_event(events, g_old, chunk)
             crossing = None
             if reentry:
-                hist = run.tether.advance(model, ts, chunk, step * np.arange(next_k, np.floor(ts[-1] / step) + 1))
+                hist = run.tether.advance(model, ts, chunk, step * _output_ks(next_k, float(ts[-1]), step))
                 if breakable or run.tether.would_break is None:
                     crossing = run.tether.crossing(model, hist, chunk)
                 if crossing is not None and stop is not None and crossing.t > stop[1]:
@@ -204,13 +204,9 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
                 # up to the stop only: after a break the chunk's later steps are thrown away
                 run.heat.steps.append((float(ts[0]), t_end, chunk, model))
                 run.tether.commit(model, t_end, chunk, hist, crossing)
-            last_k = int(np.floor(t_end / step))
-            while (last_k + 1) * step <= t_end:  # k · step ≤ t_end, as the floor's round-off may hide
-                last_k += 1
-            while last_k >= next_k and last_k * step > t_end:
-                last_k -= 1
-            run.emit_all(phase, step * np.arange(next_k, last_k + 1), chunk)
-            next_k = max(next_k, last_k + 1)
+            ks = _output_ks(next_k, t_end, step)
+            run.emit_all(phase, ks * step, chunk)
+            next_k += ks.size
             if reentry:
                 last = max(int(np.searchsorted(ts, t_end)), 1) if stop else ts.size - 1  # steps 1..last
                 ends = ts[1 : last + 1].copy()
@@ -229,11 +225,17 @@ def _integrate(run: _Run, phase: _Phase, t0: float, y0: np.ndarray, events: dict
     raise AssertionError("the integrator ended without a status")  # stepper.steps always ends with one
 
 
+def _output_ks(first: int, t: float, step: float) -> np.ndarray:
+    """The output grid's indices k ≥ first with k · step ≤ t (s) (t / step may round either way)."""
+    ks = np.arange(first, int(t / step) + 2)
+    return ks[ks * step <= t]
+
+
 def _above_ground(model, y, earth_radius: float):
-    """The lowest node's height (m) at a state (n_y,); at states (n_y, k), where the rigid chain cannot reach
-    the ground (capsule height > tether length at every one), that bound instead (only its sign is used)."""
-    if np.ndim(y) == 2 and isinstance(model, reentry_lib.Rigid):
-        bound = model.capsule_radius(y) - earth_radius - model.chain.link_length * model.links
+    """The lowest node's height (m) at a state (n_y,); at states (n_y, k), where no node can reach the ground
+    (capsule height > the model's ``reach`` at every one), that bound instead (only its sign is used)."""
+    if np.ndim(y) == 2 and model.reach is not None:
+        bound = model.capsule_radius(y) - earth_radius - model.reach
         if np.min(bound) > 0.0:
             return bound
     return model.lowest_radius(y) - earth_radius
@@ -380,7 +382,7 @@ class _Air:
         lat, lon = geocentric(float(r[0]), float(r[1]), float(r[2]), self.era0 + sc.earth_rotation * t)
         geodetic = math.degrees(math.atan(math.tan(lat) / (1.0 - WGS84_FLATTENING) ** 2))
         altitude = float(np.linalg.norm(r)) - sc.earth_radius
-        reach = NRLMSIS_BAND_FACTOR * sc.tether_length + NRLMSIS_REFRESH_S * NRLMSIS_SPEED_BOUND + NRLMSIS_MARGIN_M
+        reach = NRLMSIS_BAND_FACTOR * sc.tether_length + NRLMSIS_REFRESH_S * NRLMSIS_SPEED_BOUND_M_S + NRLMSIS_MARGIN_M
         self.table = self.table.at(t, geodetic, math.degrees(lon),
                                    altitude_offset_m=float(self.msis.sphere_offset_m(geodetic, sc.earth_radius)),
                                    band_m=None if self.first else (altitude - reach, altitude + reach))

@@ -16,6 +16,7 @@ from scipy.optimize import brentq
 
 from tether_viz.physics import tether_compiled  # the tether's scalars (PARAMETERS); the model gives the march
 from tether_viz.physics.atmosphere import GAS_FACTOR
+from tether_viz.physics.stepper import subdivide
 from tether_viz.physics.tether_heating import CYLINDER_K, GAMMA_AIR, LEES_MEAN
 
 MAX_DT_S = 0.25
@@ -119,11 +120,7 @@ class TetherState:
         """March from self.t over integrator steps ending at step_ends (s; the first is self.t), in intervals of
         at most MAX_DT_S within each step, on their dense output ``sol``, through the sample times there (so
         that the samples read exact values); return the history."""
-        edges = np.concatenate(([self.t], step_ends[1:]))
-        spans = np.diff(edges)
-        n = np.maximum(1, np.ceil(spans / MAX_DT_S - 1e-9).astype(int))
-        k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # 0..n_i-1 within step i
-        times = np.append(np.repeat(edges[:-1], n) + np.repeat(spans / n, n) * k, edges[-1])
+        times = subdivide(np.concatenate(([self.t], step_ends[1:])), MAX_DT_S)
         if sample_times.size:
             times = np.union1d(times, sample_times)
         return self._march(model, sol(times), times, self.temp, self.absorbed, self.radiated, self._first(model))
@@ -196,8 +193,8 @@ class TetherState:
         if not self.intact or hist.times.size < 2:
             return
         rows = set()
-        for series, peak in ((hist.tension.max(axis=1), self.peak_tension), (hist.load[:, 0], self.peak_attachment_load),
-                             (hist.load.max(axis=1), self.peak_load)):
+        for series, peak in ((hist.tension.max(axis=1), self.peak_tension),
+                             (hist.load[:, 0], self.peak_attachment_load), (hist.load.max(axis=1), self.peak_load)):
             i = int(np.argmax(series))
             if series[i] >= peak:
                 rows.add(i)

@@ -16,8 +16,8 @@ from numba import njit
 
 from tether_viz.physics.chain_compiled import SCALARS as _RIGID_SCALARS
 from tether_viz.physics.chain_compiled import _atmosphere, _pressure_cd
-from tether_viz.physics.tether_compiled import (_SIGMA_SB, _link_state, advance_point, allocate, carry_first,
-                                                link_rows, point_heating)
+from tether_viz.physics.tether_compiled import (_SIGMA_SB, _link_state, allocate, carry_first, link_rows,
+                                                march_point)
 
 SCALARS = _RIGID_SCALARS + ("j2", "stiffness", "damping_ratio")
 """The elastic chain's scalars, packed in this order into the kernels' ``prm`` array: the rigid chain's
@@ -163,8 +163,8 @@ def march(ys, times, temp0, absorbed0, radiated0, first, tprm, ret_t, ret_f, prm
     arrays hold k · P points. The load of a link is |T u + its inner drag share| when that force pulls along
     u (the unit vector from its inner to its outer node), else 0, as for the rigid chain.
     """
-    heat_capacity, diameter, emissivity, environment, accommodation = tprm[0], tprm[1], tprm[2], tprm[3], tprm[4]
-    gamma, lees_k, gas_factor, area, strength, max_temperature = tprm[5], tprm[6], tprm[7], tprm[8], tprm[9], tprm[10]
+    diameter, emissivity, environment = tprm[1], tprm[2], tprm[3]
+    area, strength, max_temperature = tprm[8], tprm[9], tprm[10]
     earth_radius, omega = prm[2], prm[3]
     inv_step, scale, vacuum = prm[10], prm[11], prm[12] != 0.0
     n = ys.shape[0] // 6 - 1
@@ -198,23 +198,9 @@ def march(ys, times, temp0, absorbed0, radiated0, first, tprm, ret_t, ret_f, prm
                 along = wx * ux + wy * uy + wz * uz
                 nx, ny, nz = wx - along * ux, wy - along * uy, wz - along * uz
                 sin_psi = math.sqrt(nx * nx + ny * ny + nz * nz) / speed if speed > 0.0 else 0.0
-                rho, mfp, gas_t = 0.0, math.inf, 0.0
-                if not vacuum:
-                    u = max((math.sqrt(px * px + py * py + pz * pz) - earth_radius) * inv_step, 0.0)
-                    kk = min(int(u), intercept.shape[1] - 1)
-                    rho = math.exp(intercept[0, kk] + slope[0, kk] * u) * scale
-                    mfp = math.exp(intercept[1, kk] + slope[1, kk] * u) / scale
-                    gas_t = intercept[2, kk] + slope[2, kk] * u
-                gas_rt = gas_factor * gas_t / (rho * mfp) if rho > 0.0 else 1.0
-                q_a, q_b = point_heating(rho, mfp, gas_t, gas_rt, speed, sin_psi, diameter, accommodation,
-                                         gamma, lees_k)
-                m = j * n_p + p
-                if i == 0:
-                    temp[0, m], absorbed[0, m], radiated[0, m] = temp0[m], absorbed0[m], radiated0[m]
-                else:
-                    advance_point(i, m, times, temp, absorbed, radiated, qa[m], qb[m], q_a, q_b, heat_capacity,
-                                  rad_k, env4)
-                qa[m], qb[m] = q_a, q_b
+                march_point(i, j * n_p + p, math.sqrt(px * px + py * py + pz * pz) - earth_radius, speed, sin_psi,
+                            times, temp0, absorbed0, radiated0, temp, absorbed, radiated, qa, qb, tprm, rad_k, env4,
+                            intercept, slope, inv_step, scale, vacuum)
         link_rows(i, temp, load, tensions, hottest, use, stats, n, n_p, ret_t, ret_f, strength, area, max_temperature)
     last = np.concatenate((qa, qb, tensions[n_t - 1], load[n_t - 1]))
     return temp, absorbed, radiated, tensions, load, hottest, use, stats, last

@@ -5,6 +5,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from tether_viz.physics import conduction, conduction_compiled
+from tether_viz.physics.stepper import subdivide
 
 HEAT_MAX_DT_S = 1.0
 """Largest conduction time step (s); tests/test_simulate.py shows the peak surface temperature converged
@@ -45,21 +46,15 @@ class HeatShield:
         """March the conduction through the increasing times (k,) (s, from self.t on) in steps of at most
         HEAT_MAX_DT_S (``conduction_compiled.march``); return at each time the profile (k, n) (K) and the heat
         absorbed and radiated so far (k,) (J/m²)."""
-        edges = np.concatenate(([self.t], times))
-        spans = np.diff(edges)
-        n = np.where(spans > 0.0, np.maximum(1, np.ceil(spans / HEAT_MAX_DT_S - 1e-9)), 0).astype(int)
-        k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n) + 1  # 1..n_i within the interval to times[i]
-        grid = np.repeat(edges[:-1], n) + k * np.repeat(spans / np.maximum(n, 1), n)
-        last = k == np.repeat(n, n)
-        grid[last] = np.repeat(times, n)[last]  # each interval ends on its time exactly
-        steps = np.concatenate(([self.t], grid))
+        steps = subdivide(np.concatenate(([self.t], times)), HEAT_MAX_DT_S)  # steps[0] is self.t
+        grid = steps[1:]
         q = np.concatenate(([self.q], self.fluxes(grid))) if grid.size else np.array([self.q])
-        profiles, radiated = conduction_compiled.march(self.u, steps, q, self.emissivity * conduction.STEFAN_BOLTZMANN_W_M2K4,
-                                                       self.grid.heat_capacity, self.grid._conductance_sum,
-                                                       self.grid._minus_conductance)
+        eps_sigma = self.emissivity * conduction.STEFAN_BOLTZMANN_W_M2K4
+        profiles, radiated = conduction_compiled.march(self.u, steps, q, eps_sigma, self.grid.heat_capacity,
+                                                       self.grid._conductance_sum, self.grid._minus_conductance)
         absorbed = self.absorbed + np.concatenate(([0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * np.diff(steps))))
         radiated = self.radiated + np.concatenate(([0.0], np.cumsum(radiated)))
-        at = np.cumsum(n)  # the row of each time
+        at = np.searchsorted(steps, times)  # the row of each time
         self.u, self.absorbed, self.radiated = profiles[-1].copy(), float(absorbed[-1]), float(radiated[-1])
         self.t, self.q = float(steps[-1]), float(q[-1])
         self.steps = [st for st in self.steps if st[1] >= self.t]

@@ -64,6 +64,11 @@ class Rigid:
         return tether_compiled.march
 
     @property
+    def reach(self) -> float:
+        """The farthest a node can be from the capsule (m): the attached links' length."""
+        return self.chain.link_length * self.links
+
+    @property
     def compiled_rhs(self):
         """(stepper.RIGID, the kernel's arguments), or None for the numpy reference."""
         return None if self.chain.kernel is None else (stepper.RIGID, self.chain.kernel)
@@ -170,6 +175,11 @@ class Elastic:
     @property
     def march(self):
         return elastic_compiled.march
+
+    @property
+    def reach(self) -> None:
+        """None: a stretching line has no bound on how far a node is from the capsule."""
+        return None
 
     @property
     def compiled_rhs(self):

@@ -33,6 +33,16 @@ RUNNING, FINISHED, STOPPED, FAILED = 0, 1, 2, 3
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk
 
 
+def subdivide(edges: np.ndarray, max_dt: float) -> np.ndarray:
+    """The increasing times edges (s), each interval between them cut into equal parts of at most max_dt (s): the
+    times of a march through integrator steps or samples (the edges themselves exactly; an empty interval adds
+    nothing)."""
+    spans = np.diff(edges)
+    n = np.where(spans > 0.0, np.maximum(1, np.ceil(spans / max_dt - 1e-9)), 0).astype(int)
+    k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # 0..n_i-1 within interval i
+    return np.append(np.repeat(edges[:-1], n) + np.repeat(spans / np.maximum(n, 1), n) * k, edges[-1])
+
+
 def _tableau(method: str):
     """(A, B, E, E3, A_extra, dense, error order) of scipy's method; E3 and A_extra empty for RK45; dense is
     RK45's P (7, 4) or DOP853's D (4, 16)."""

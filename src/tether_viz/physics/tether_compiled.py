@@ -93,8 +93,8 @@ def march(ys, times, temp0, absorbed0, radiated0, first, tprm, ret_t, ret_f, prm
     time index at which a link's load passes its strength or its temperature max_temperature (-1: none)],
     counting times[0] only when ``first`` is empty; last, ``first`` for a march that starts at times[-1].
     """
-    heat_capacity, diameter, emissivity, environment, accommodation = tprm[0], tprm[1], tprm[2], tprm[3], tprm[4]
-    gamma, lees_k, gas_factor, area, strength, max_temperature = tprm[5], tprm[6], tprm[7], tprm[8], tprm[9], tprm[10]
+    diameter, emissivity, environment = tprm[1], tprm[2], tprm[3]
+    area, strength, max_temperature = tprm[8], tprm[9], tprm[10]
     ell, earth_radius, omega = prm[0], prm[2], prm[3]
     inv_step, scale, vacuum = prm[10], prm[11], prm[12] != 0.0
     n = masses.shape[0] - 1
@@ -124,26 +124,36 @@ def march(ys, times, temp0, absorbed0, radiated0, first, tprm, ret_t, ret_f, prm
                 wz = v[j, 1] + sp * (v[j + 1, 1] - v[j, 1]) - omega * px
                 speed = math.sqrt(wx * wx + wz * wz)
                 sin_psi = abs(wz * ux - wx * uz) / speed if speed > 0.0 else 0.0
-                rho, mfp, gas_t = 0.0, math.inf, 0.0
-                if not vacuum:
-                    u = max((math.sqrt(px * px + pz * pz) - earth_radius) * inv_step, 0.0)
-                    k = min(int(u), intercept.shape[1] - 1)
-                    rho = math.exp(intercept[0, k] + slope[0, k] * u) * scale
-                    mfp = math.exp(intercept[1, k] + slope[1, k] * u) / scale
-                    gas_t = intercept[2, k] + slope[2, k] * u
-                gas_rt = gas_factor * gas_t / (rho * mfp) if rho > 0.0 else 1.0
-                q_a, q_b = point_heating(rho, mfp, gas_t, gas_rt, speed, sin_psi, diameter, accommodation,
-                                         gamma, lees_k)
-                m = j * n_p + p
-                if i == 0:
-                    temp[0, m], absorbed[0, m], radiated[0, m] = temp0[m], absorbed0[m], radiated0[m]
-                else:
-                    advance_point(i, m, times, temp, absorbed, radiated, qa[m], qb[m], q_a, q_b, heat_capacity,
-                                  rad_k, env4)
-                qa[m], qb[m] = q_a, q_b
+                march_point(i, j * n_p + p, math.sqrt(px * px + pz * pz) - earth_radius, speed, sin_psi, times,
+                            temp0, absorbed0, radiated0, temp, absorbed, radiated, qa, qb, tprm, rad_k, env4,
+                            intercept, slope, inv_step, scale, vacuum)
         link_rows(i, temp, load, tensions, hottest, use, stats, n, n_p, ret_t, ret_f, strength, area, max_temperature)
     last = np.concatenate((qa, qb, tensions[n_t - 1], load[n_t - 1]))
     return temp, absorbed, radiated, tensions, load, hottest, use, stats, last
+
+
+@njit(cache=True, inline="always")
+def march_point(i, m, altitude, speed, sin_psi, times, temp0, absorbed0, radiated0, temp, absorbed, radiated, qa,
+                qb, tprm, rad_k, env4, intercept, slope, inv_step, scale, vacuum):
+    """Drag point m at times[i]: the air at its altitude (m) from the atmosphere's table, its heat input at the
+    wind speed (m/s) and sin ψ there (``point_heating``), its temperature marched from times[i-1]
+    (``advance_point``; at i = 0 the values given); its heat input coefficients are kept in qa, qb."""
+    heat_capacity, diameter, accommodation, gamma, lees_k, gas_factor = (tprm[0], tprm[1], tprm[4], tprm[5],
+                                                                          tprm[6], tprm[7])
+    rho, mfp, gas_t = 0.0, math.inf, 0.0
+    if not vacuum:
+        u = max(altitude * inv_step, 0.0)
+        k = min(int(u), intercept.shape[1] - 1)
+        rho = math.exp(intercept[0, k] + slope[0, k] * u) * scale
+        mfp = math.exp(intercept[1, k] + slope[1, k] * u) / scale
+        gas_t = intercept[2, k] + slope[2, k] * u
+    gas_rt = gas_factor * gas_t / (rho * mfp) if rho > 0.0 else 1.0
+    q_a, q_b = point_heating(rho, mfp, gas_t, gas_rt, speed, sin_psi, diameter, accommodation, gamma, lees_k)
+    if i == 0:
+        temp[0, m], absorbed[0, m], radiated[0, m] = temp0[m], absorbed0[m], radiated0[m]
+    else:
+        advance_point(i, m, times, temp, absorbed, radiated, qa[m], qb[m], q_a, q_b, heat_capacity, rad_k, env4)
+    qa[m], qb[m] = q_a, q_b
 
 
 @njit(cache=True, inline="always")
