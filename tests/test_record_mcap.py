@@ -475,13 +475,16 @@ PARENT_KILL_SCRIPT = textwrap.dedent("""
 
 def test_recorder_process_closes_the_files_when_the_run_is_killed(tmp_path):
     """The simulating process SIGKILLed: the child, which ignored a SIGINT, closes both files with every
-    batch it was sent."""
+    batch that reached it: whole batches of the run's first samples, the same in both files (how many of the
+    4 batches stacked by the kill had left the sender thread depends on the machine's load)."""
     rrd, mcap = tmp_path / "k.rrd", tmp_path / "k.mcap"
     proc = subprocess.run([sys.executable, "-c", PARENT_KILL_SCRIPT, str(rrd), str(mcap)], capture_output=True)
     assert proc.returncode == -signal.SIGKILL
     deadline = time.monotonic() + 30
-    while True:  # the orphaned child finishes on its own
+    while True:  # the orphaned child finishes on its own: the .mcap has its summary once the child closed it
         try:
+            with open(mcap, "rb") as f:
+                assert make_reader(f).get_summary() is not None
             rr.chunk.RrdReader(str(rrd)).store()
             recs = [recording.load_recording(p) for p in (mcap, rrd)]
             break
@@ -491,10 +494,13 @@ def test_recorder_process_closes_the_files_when_the_run_is_killed(tmp_path):
             time.sleep(0.2)
     ref = simulate(from_dict({"tether": {"length_km": 20, "diameter_mm": 1.0, "links": 2},
                               "run": {"end_altitude_km": 150, "output_step_s": 2.0}}))
+    counts = {len(rec.result.t) for rec in recs}
+    assert len(counts) == 1
+    (count,) = counts
+    assert count % SEND_EVERY == 0 and count <= 230 // SEND_EVERY * SEND_EVERY  # whole batches, none after the kill
     for rec in recs:
         assert not rec.complete and not rec.salvaged
-        assert len(rec.result.t) == 230 // SEND_EVERY * SEND_EVERY  # the batches sent
-        np.testing.assert_array_equal(rec.result.temperature, ref.temperature[:len(rec.result.t)])
+        np.testing.assert_array_equal(rec.result.temperature, ref.temperature[:count])
 
 
 CTRL_C_SCRIPT = textwrap.dedent("""

@@ -24,7 +24,9 @@ sends what is left and waits until the child has closed the files.
 Crash safety: Ctrl-C reaches the whole process group; the child ignores it, and here it is held while a
 batch is stacked and queued, so the run ends "interrupted" and the files are finished whole. The child closes
 the files on SIGTERM, and when the pipe ends without a close (the simulating process was killed): every
-sample sent is then in files that open, and at most ``SEND_EVERY`` samples are lost. A recorder's error in
+sample that reached the pipe is then in files that open. Lost are the samples not yet stacked (fewer than
+``SEND_EVERY``) and any batches the sender thread had not yet written (normally none; more when the machine is
+busy, since the queue does not make the run wait). A recorder's error in
 the child is raised here as ``RecorderError`` with the child's traceback, at the next sample, event or close.
 Closed before ``start`` (the run did not go ahead), the child is ended at once: it has opened no file.
 Where there is no fork (Windows) the recorders run in this process.
