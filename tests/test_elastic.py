@@ -662,6 +662,9 @@ def _tether_parameters():
         gas_factor=GAS_FACTOR,
         strength=m.tensile_strength_Pa,
         max_temperature=m.max_temperature_K,
+        oxidation_onset=m.oxidation_onset_K,
+        fibre_atoms=1.0,  # Zylon does not burn: not read
+        reaction_heat=0.0,
     )
     links = dict(
         heat_capacity=m.density_kg_m3 * m.specific_heat_J_kgK * AREA,
@@ -689,7 +692,7 @@ def test_elastic_march_heats_and_loads_the_line_as_the_rigid_one():
     ys_elastic = np.stack([el.from_rigid(rigid, y, stiffness=1e9) for y in ys_rigid.T], axis=1)
     tprm, tlinks, (ret_t, ret_f) = _tether_parameters()
     start = np.full(8, 294.0)
-    args = (start, np.zeros(8), np.zeros(8), np.empty(0), tprm, tlinks, ret_t, ret_f)
+    args = (start, np.zeros(8), np.zeros(8), np.zeros(8), np.empty(0), tprm, tlinks, ret_t, ret_f)
     a = tc.march(rcc.line_geometry, 4, np.ascontiguousarray(ys_rigid), times, *args, *rigid.kernel)
     b = tc.march(ec.line_geometry, 4, np.ascontiguousarray(ys_elastic), times, *args, *elastic.kernel)
     assert a[0].max() > 330.0 and a[3].min() > 1.0  # it heats, and it pulls
@@ -706,6 +709,7 @@ def test_elastic_march_heats_and_loads_the_line_as_the_rigid_one():
         np.ascontiguousarray(short),
         times,
         start[:4],
+        np.zeros(4),
         np.zeros(4),
         np.zeros(4),
         np.empty(0),

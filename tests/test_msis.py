@@ -83,13 +83,20 @@ def test_lookup_table_has_the_us1976_layout_and_the_compiled_kernel_reads_it():
     model = Msis(epoch=EPOCH, **MODERATE)
     intercept, slope, inv_step, factor, vacuum = model.lookup_table()
     ref = US1976().lookup_table()
-    assert intercept.shape == slope.shape == (3, NODES.size)
+    assert intercept.shape == slope.shape == (4, NODES.size)  # ln ρ, ln L, T and the oxygen atoms per kg
     assert intercept.dtype == slope.dtype == ref[0].dtype and intercept.flags.c_contiguous
     assert inv_step == 1.0 / STEP_M and factor == 1.0 and vacuum is False
     for z in (-50.0, 0.0, 123.4, 86_000.0, 99_999.9, 250_250.0, 999_999.0, 1.0e6, 1.3e6):
         rho, _, mfp = model.properties(z)
         got = _atmosphere(z, intercept, slope, inv_step, factor, vacuum)
         np.testing.assert_allclose(got, (rho, mfp), rtol=1e-14)
+    at = np.array([0.0, 86e3, 100e3, 150e3])
+    date = np.datetime64(EPOCH.replace(tzinfo=None))
+    out = pymsis.calculate(date, 0.0, 0.0, at / 1e3, f107s=[MODERATE["f107_sfu"]], f107as=[MODERATE["f107a_sfu"]],
+                           aps=[[MODERATE["ap"]] * 7]).reshape(-1, 11).astype(np.float64)  # fmt: skip
+    oxygen = (np.nansum(out[:, [V.O, V.ANOMALOUS_O]], axis=1) + 2.0 * out[:, V.O2]) / out[:, V.MASS_DENSITY]
+    k = (at * inv_step).astype(int)
+    np.testing.assert_allclose(intercept[3, k] + slope[3, k] * k, oxygen, rtol=1e-12)
     rho2, _, mfp2 = Scaled(model, 2.0).properties(100e3)
     assert _atmosphere(100e3, *Scaled(model, 2.0).lookup_table()) == pytest.approx((rho2, mfp2), rel=1e-14)
 

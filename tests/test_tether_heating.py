@@ -172,6 +172,9 @@ def _march_constant(altitude, speed, d, c_heat, emissivity, t_env, temp0, durati
         gas_factor=GAS_FACTOR,
         strength=5.8e9,
         max_temperature=923.0,
+        oxidation_onset=math.inf,
+        fibre_atoms=1.0,
+        reaction_heat=0.0,
     )
     tprm = tc.TetherScalars(**tether)
     links = dict(heat_capacity=c_heat, diameter=d, lees_k=lees_k, area=area)
@@ -182,6 +185,7 @@ def _march_constant(altitude, speed, d, c_heat, emissivity, t_env, temp0, durati
         ys,
         times,
         np.array([temp0]),
+        np.zeros(1),
         np.zeros(1),
         np.zeros(1),
         np.empty(0),

@@ -45,6 +45,7 @@ __all__ = [
     "density",
     "gas_rt",
     "mean_free_path",
+    "oxygen_atoms_per_kg",
     "temperature",
     "us1976",
 ]
@@ -70,6 +71,7 @@ _P0 = 101325.0  # sea-level pressure P0 [Pa], Table 2 cat. II
 _T0 = 288.15  # sea-level temperature T0 [K], Table 2 cat. II
 _SIGMA = 3.65e-10  # mean effective collision diameter sigma [m], Table 2 cat. II
 _M0 = 28.9644  # sea-level mean molecular weight M0 [kg/kmol], Sec. 1.2.4 (from Table 3)
+_X_O2 = 0.209476  # mole fraction of O2 in the well-mixed air below 86 km, Table 3
 
 # --- 0-86 km: Table 4 (geopotential base heights H_b [m'] and gradients L_M,b [K/m']) ---------
 _H_B = np.array([0.0, 11.0e3, 20.0e3, 32.0e3, 47.0e3, 51.0e3, 71.0e3, 84.852e3])
@@ -254,7 +256,9 @@ _STEP = 10.0  # table spacing [m]; also the integration step above 86 km
 
 
 def _build_table() -> tuple[FloatArray, FloatArray]:
-    """Interpolation lines per node: rows ``ln rho, ln L, T`` equal ``a[:, k] + b[:, k] * u``.
+    """Interpolation lines per node: rows ``ln rho, ln L, T, oxygen`` equal ``a[:, k] + b[:, k] * u``, ``oxygen``
+    being the oxygen atoms, free or bound in O2, per kilogram of air (1/kg; the fibre oxidation of
+    ``tether_heating``).
 
     ``u = Z / _STEP``; column ``k`` holds the chord from node ``k`` to ``k + 1``, and the last
     column the continuation beyond 1000 km (local density scale height, frozen temperature
@@ -266,13 +270,14 @@ def _build_table() -> tuple[FloatArray, FloatArray]:
     mass = _M_SPECIES @ n_up  # sum n_i M_i [kg/(kmol m^3)]
     rho = np.concatenate((rho_low, mass / _N_A))
     n = np.concatenate((n_low, n_up.sum(axis=0)))
-    values = np.stack((np.log(rho), np.log(_MFP_FACTOR / n), np.concatenate((t_low, t_up))))
+    oxygen = np.concatenate((2.0 * _X_O2 * n_low / rho_low, (n_up[1] + 2.0 * n_up[2]) / rho[z_low.size :]))
+    values = np.stack((np.log(rho), np.log(_MFP_FACTOR / n), np.concatenate((t_low, t_up)), oxygen))
     # d ln n_i / dZ at 1000 km (K = 0, no transport): -(1 + alpha_i) T'/T - M_i g / (R* T)
     alpha = np.array([0.0, 0.0, 0.0, 0.0, _ALPHA["He"], _ALPHA["H"]])
     g_top = _G0 * (_R0 / (_R0 + _Z12)) ** 2
     dln_n = -(1.0 + alpha) * dtdz_up[-1] / t_up[-1] - _M_SPECIES * g_top / (_R_STAR * t_up[-1])
     dln_rho = (_M_SPECIES * n_up[:, -1]) @ dln_n / mass[-1]
-    beyond = np.array([[dln_rho], [-dln_rho], [0.0]]) * _STEP
+    beyond = np.array([[dln_rho], [-dln_rho], [0.0], [0.0]]) * _STEP
     slopes = np.hstack((np.diff(values, axis=1), beyond))
     intercepts = values - slopes * np.arange(values.shape[1])
     return np.ascontiguousarray(intercepts), np.ascontiguousarray(slopes)
@@ -321,11 +326,23 @@ def us1976(altitude_m: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
     """
     u = np.maximum(np.multiply(altitude_m, _INV_STEP), 0.0)
     i = u.astype(np.intp)  # floor for u >= 0; 'clip' below sends u beyond 1000 km to the last line
-    val = _SLOPE.take(i, axis=1, mode="clip")
+    val = _SLOPE[:3].take(i, axis=1, mode="clip")
     val *= u
-    val += _INTERCEPT.take(i, axis=1, mode="clip")
+    val += _INTERCEPT[:3].take(i, axis=1, mode="clip")
     e = np.exp(val[:2])
     return e[0, ...], val[2, ...], e[1, ...]
+
+
+def oxygen_atoms_per_kg(altitude_m: ArrayLike) -> FloatArray:
+    """Oxygen atoms, free (O) or bound (O2), per kilogram of air (1/kg) at geometric altitude(s) [m]: the
+    well-mixed O2 of Table 3 below 86 km, (n_O + 2 n_O2) / rho of the diffusion model above.
+
+    >>> print(f"{oxygen_atoms_per_kg(50e3):.4e}")
+    8.7107e+24
+    """
+    u = np.maximum(np.multiply(altitude_m, _INV_STEP), 0.0)
+    i = u.astype(np.intp)
+    return _SLOPE[3].take(i, mode="clip") * u + _INTERCEPT[3].take(i, mode="clip")
 
 
 def density(altitude_m: ArrayLike) -> FloatArray:

@@ -4,6 +4,7 @@ Sources, and the reasons behind every value no source gives, are in docs/materia
 gives a number the choice leans to the safe side: a hotter or weaker tether.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +13,8 @@ import numpy as np
 @dataclass(frozen=True)
 class Material:
     """One fibre. strength_retention: ((temperature K, fraction of tensile_strength), ...), piecewise
-    linear in temperature, held at its first value below its first point and at its last value above."""
+    linear in temperature, held at its first value below its first point and at its last value above.
+    oxidation_onset_K: above it a carbon fibre burns in the air's oxygen (``tether_heating``); inf: it does not."""
 
     name: str
     density_kg_m3: float
@@ -22,6 +24,7 @@ class Material:
     emissivity: float
     max_temperature_K: float
     strength_retention: tuple[tuple[float, float], ...]
+    oxidation_onset_K: float = math.inf
 
     def strength_fraction(self, temperature):
         """Fraction of the room-temperature strength held at temperature(s) (K)."""
@@ -104,9 +107,9 @@ MATERIALS = {
         1673.0,
         ((294.0, 1.0), (1273.0, 0.85), (1473.0, 0.7), (1573.0, 0.5), (1673.0, 0.0)),
     ),
-    # Carbon fibre T700S: [R] 1.80 g/cm³, 4.9 GPa, 230 GPa. In air it oxidises; the oxygen-limited recession is not
-    # modelled, so "carbon" stops at the oxidation onset (chosen, safe side) and "carbon_no_oxidation" bounds it from
-    # above with the fibre's limit without oxygen (chosen). Specific heat: Toray T300 data sheet, 0.19 cal/g °C.
+    # Carbon fibre T700S: [R] 1.80 g/cm³, 4.9 GPa, 230 GPa. Specific heat: Toray T300 data sheet, 0.19 cal/g °C. The
+    # limit and retention without oxygen are chosen. In air it burns from 773 K (the oxidation onset, chosen) at the
+    # oxygen-flux limit ("carbon"); "carbon_no_oxidation" is the same fibre where nothing burns, an upper bound.
     "carbon": Material(
         "carbon",
         1800.0,
@@ -114,8 +117,9 @@ MATERIALS = {
         230e9,
         795.0,
         0.8,
+        2273.0,
+        ((294.0, 1.0), (1773.0, 0.9), (2073.0, 0.7), (2273.0, 0.0)),
         773.0,
-        ((294.0, 1.0), (673.0, 0.9), (773.0, 0.0)),
     ),
     "carbon_no_oxidation": Material(
         "carbon_no_oxidation",

@@ -90,6 +90,7 @@ class ReentryModel(Protocol):
     def generalised(self, y) -> tuple[np.ndarray, np.ndarray]: ...
     def generalised_many(self, ys) -> tuple[np.ndarray, np.ndarray]: ...
     def with_atmosphere(self, atmosphere, earth_radius: float | None = None) -> "ReentryModel": ...
+    def with_line(self, masses, diameters, stiffness) -> "ReentryModel": ...
     def cut(self, y, link: int) -> tuple["ReentryModel", np.ndarray]: ...
 
 
@@ -230,6 +231,12 @@ class Rigid:
         read at |r| − earth_radius (m; the datum put under the capsule)."""
         radius = self.chain.earth_radius if earth_radius is None else earth_radius
         return Rigid(dataclasses.replace(self.chain, atmosphere=atmosphere, earth_radius=radius))
+
+    def with_line(self, masses, diameters, stiffness=None) -> "Rigid":
+        """The same model with the attached line's node masses ((links+1,) kg, the capsule's first) and link
+        diameters ((links,) m) changed: a line burning away. stiffness is the elastic line's (unused)."""
+        chain = dataclasses.replace(self.chain, masses=np.array(masses, float), link_diameters=np.array(diameters))
+        return Rigid(chain)
 
     def cut(self, y, link: int) -> tuple["Rigid", np.ndarray]:
         """The model and state after link ``link`` (1-based) breaks: the capsule keeps links 1..link-1."""
@@ -389,6 +396,14 @@ class Elastic:
         read at |r| − earth_radius (m; the datum put under the capsule)."""
         radius = self.chain.earth_radius if earth_radius is None else earth_radius
         return Elastic(dataclasses.replace(self.chain, atmosphere=atmosphere, earth_radius=radius), self.attached)
+
+    def with_line(self, masses, diameters, stiffness) -> "Elastic":
+        """The same model with the attached line's node masses ((attached+1,) kg, the capsule's first), link
+        diameters and EA ((attached,) m and N) changed: a line burning away. The detached links keep theirs."""
+        k, c = self.attached, self.chain
+        m, d, ea = np.array(c.masses, float), np.array(c.drag_diameters), np.array(c.link_stiffness)
+        m[: k + 1], d[:k], ea[:k] = masses, diameters, stiffness
+        return Elastic(dataclasses.replace(c, masses=m, link_diameters=d, stiffness=ea), k)
 
     def cut(self, y, link: int) -> tuple["Elastic", np.ndarray]:
         kept = link - 1

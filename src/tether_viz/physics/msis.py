@@ -7,8 +7,9 @@ one vertical profile, computed by one vectorised ``pymsis.calculate`` call for a
 epoch plus ``t_s`` and at (``latitude_deg``, ``longitude_deg``); :meth:`Msis.at` returns a copy
 for another time and place, which is how a trajectory refreshes the table.
 
-* Nodes every ``STEP_M`` = 250 m from 0 to 1000 km (4001 nodes).  Rows ``ln rho``, ``ln L`` and
-  ``T`` are linear between nodes.  Measured against pymsis between nodes: within 2.5e-4 in density,
+* Nodes every ``STEP_M`` = 250 m from 0 to 1000 km (4001 nodes).  Rows ``ln rho``, ``ln L``, ``T``
+  and the oxygen atoms per kilogram of air (O, anomalous O and twice O2, for the fibre oxidation of
+  ``tether_heating``) are linear between nodes.  Measured against pymsis between nodes: within 2.5e-4 in density,
   mean free path and temperature (worst in the polar surface inversion below 250 m and at the
   tropopause; 6e-5 above 20 km); 500 m nodes give 9.4e-4, 1 km nodes 2e-3.
 * Mean free path ``L = sqrt(2) / (2 pi sigma^2 n)`` with the U.S. 1976 collision diameter
@@ -131,15 +132,23 @@ def msis_profile(
     >>> print(f"{rho[0]:.3f} {mfp[0]:.2e} {rho[1]:.2e}")
     1.162 6.99e-08 2.43e-10
     """
+    return _profile_rows(epoch, t_s, latitude_deg, longitude_deg, altitude_m, f107_sfu, f107a_sfu, ap, version)[:3]
+
+
+def _profile_rows(epoch, t_s, latitude_deg, longitude_deg, altitude_m, f107_sfu, f107a_sfu, ap, version):
+    """``msis_profile``'s (density, temperature, mean free path) and the oxygen atoms, free (O, anomalous O) or
+    bound (O2), per kilogram of air (1/kg)."""
     alts_km = np.asarray(altitude_m, dtype=np.float64).ravel() * 1.0e-3
     out = _calculate(
         _dates(epoch, [t_s]), [longitude_deg], [latitude_deg], alts_km, f107_sfu, f107a_sfu, ap, version
     ).reshape(-1, 11)
     shape = np.shape(altitude_m)
+    oxygen = np.nansum(out[:, [_V.O, _V.ANOMALOUS_O]], axis=-1) + 2.0 * out[:, _V.O2]
     return (
         out[:, _V.MASS_DENSITY].reshape(shape),
         out[:, _V.TEMPERATURE].reshape(shape),
         (_MFP_FACTOR / _number_density(out)).reshape(shape),
+        (oxygen / out[:, _V.MASS_DENSITY]).reshape(shape),
     )
 
 
@@ -176,7 +185,7 @@ def _lines(values: FloatArray) -> tuple[FloatArray, FloatArray]:
     ``u = Z / STEP_M``; the last column continues beyond the top with the last chord's density
     slope, ``ln L`` the opposite slope (frozen composition) and constant temperature."""
     d_rho = values[0, -1] - values[0, -2]
-    beyond = np.array([[d_rho], [-d_rho], [0.0]])
+    beyond = np.array([[d_rho], [-d_rho], [0.0], [0.0]])
     slopes = np.hstack((np.diff(values, axis=1), beyond))
     intercepts = values - slopes * np.arange(values.shape[1])
     return np.ascontiguousarray(intercepts), np.ascontiguousarray(slopes)
@@ -222,9 +231,9 @@ class Msis:
             values = previous._intercept + previous._slope * np.arange(_NODES_M.size)
             object.__setattr__(self, "_previous", None)  # no chain of old tables
         else:
-            values = np.empty((3, _NODES_M.size))
+            values = np.empty((4, _NODES_M.size))
         geodetic = np.maximum(_NODES_M[nodes] + self.altitude_offset_m, 0.0)
-        rho, t, mfp = msis_profile(
+        rho, t, mfp, oxygen = _profile_rows(
             self.epoch,
             self.t_s,
             self.latitude_deg,
@@ -235,7 +244,7 @@ class Msis:
             self.ap,
             self.version,
         )
-        values[:, nodes] = np.log(rho), np.log(mfp), t
+        values[:, nodes] = np.log(rho), np.log(mfp), t, oxygen
         intercept, slope = _lines(values)
         object.__setattr__(self, "_intercept", intercept)
         object.__setattr__(self, "_slope", slope)
@@ -279,9 +288,9 @@ class Msis:
         """Density [kg/m^3], temperature [K] and mean free path [m] at altitude(s) [m], from the table."""
         u = np.maximum(np.multiply(altitude_m, _INV_STEP), 0.0)
         i = u.astype(np.intp)  # floor for u >= 0; 'clip' sends u beyond the top to the last line
-        val = self._slope.take(i, axis=1, mode="clip")
+        val = self._slope[:3].take(i, axis=1, mode="clip")
         val *= u
-        val += self._intercept.take(i, axis=1, mode="clip")
+        val += self._intercept[:3].take(i, axis=1, mode="clip")
         e = np.exp(val[:2])
         return e[0, ...], val[2, ...], e[1, ...]
 

@@ -26,6 +26,19 @@ A point of the tether is a cylinder of diameter d in a wind of speed V at angle 
 * Out: radiation ε σ π d (T⁴ − T_env⁴) to an environment at the line's temperature on orbit (the sun and
   the Earth kept it there; without that term a line with no heating would cool towards 0 K).
 * Stored: ρ c A per unit length. Conduction along the line is neglected (docs/modelling.md).
+* Oxidation (a carbon fibre, ``Material.oxidation_onset_K`` finite): the air brings oxygen atoms, free or
+  bound in O2, at χ per kilogram of air (the atmosphere's table), and the fibre loses one atom of carbon to
+  CO for each one that reacts. The air's mass flux to the surface per unit length is, in free-molecular flow,
+  the kinetic-theory flux integrated over the circumference (with a = s sin ψ, x = a² / 2)
+
+      ṁ'_fm = ρ d √(2 R T) (√π / 2) e^{-x} [(1 + a²) I₀(x) + a² I₁(x)]  (→ ρ V d sin ψ for s ≫ 1),
+
+  and in continuum flow the heating's by the Reynolds analogy, ṁ'_c = q'_c / (V² / 2) (Lewis number 1,
+  the wall's enthalpy neglected against the flow's), capped at ṁ'_fm and bridged by Φ as the heating is. Of
+  the atoms that arrive the share γ(T_w) reacts: 0 below the onset, rising linearly to 1 over
+  ``OXIDATION_RAMP_K`` (the flux-limited rate, an upper bound: docs/materials.md). The diameter then falls at
+  ḋ = −2 γ χ ṁ' / (π d n_f), n_f the fibre's atoms per m³, and each reacting atom gives the fibre the heat
+  of C + ½ O2 → CO.
 """
 
 import math
@@ -41,6 +54,15 @@ GAMMA_AIR = 1.4
 heating is small)."""
 LEES_MEAN = 0.5 * math.sqrt(math.pi) * math.gamma(1.25) / math.gamma(1.75) / math.pi
 """Circumferential mean of Lees' cos^{3/2} φ distribution on the windward half of a cylinder (0.2782)."""
+OXIDATION_RAMP_K = 100.0
+"""Rise of the reacting share of the oxygen arriving from 0 at the fibre's oxidation onset to 1 (K; chosen:
+docs/materials.md)."""
+AVOGADRO_PER_MOL = 6.02214076e23
+"""Avogadro constant (1/mol), exact in the SI since 2019."""
+CARBON_MOLAR_MASS_KG_MOL = 12.011e-3
+"""Standard atomic weight of carbon (kg/mol), IUPAC."""
+CO_FORMATION_HEAT_J_MOL = 110.53e3
+"""Heat released by C + ½ O2 → CO at 298 K (J/mol): −Δ_f H°(CO, g), NIST-JANAF Thermochemical Tables (1998)."""
 CYLINDER_K = SUTTON_GRAVES_K / math.sqrt(2.0)
 """Stagnation-line heating constant of a cylinder (kg^½/m): Sutton–Graves' over √2 (Mangler factor)."""
 
@@ -97,3 +119,29 @@ def radiated(temperature, environment_temperature, diameter, emissivity):
         * diameter
         * (np.asarray(temperature) ** 4 - environment_temperature**4)
     )
+
+
+def reacting_share(temperature, onset):
+    """Share γ of the oxygen atoms arriving that burn the fibre at temperature(s) (K); see the module docstring."""
+    return np.clip((np.asarray(temperature) - onset) / OXIDATION_RAMP_K, 0.0, 1.0)
+
+
+def air_flux(density, mean_free_path, gas_rt, speed, sin_psi, diameter):
+    """Mass of air reaching the surface per unit length and time (kg/(m s)), bridged between continuum and
+    free-molecular flow by Kn = L / d; see the module docstring."""
+    density = np.asarray(density, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a2 = np.where(density > 0, np.asarray(speed) ** 2 / (2.0 * np.asarray(gas_rt)), 0.0) * np.asarray(sin_psi) ** 2
+        x = 0.5 * a2
+        i0, i1 = i0e(x), i1e(x)
+        fm = density * diameter * np.sqrt(2.0 * np.asarray(gas_rt)) * 0.5 * math.sqrt(math.pi) * (i0 + a2 * (i0 + i1))
+        cont = continuum(density, speed, sin_psi, diameter) / (0.5 * np.asarray(speed) ** 2)
+        phi = bridging(np.asarray(mean_free_path) / diameter)
+        out = (1.0 - phi) * np.minimum(cont, fm) + phi * fm
+    return np.where(density > 0, out, 0.0)
+
+
+def recession_rate(oxygen_per_kg, air_flux_kg_ms, share, diameter, fibre_atoms):
+    """Rate (m/s) at which the diameter falls: ḋ = 2 γ χ ṁ' / (π d n_f), χ the oxygen atoms per kilogram of air,
+    ṁ' the air's mass flux to the surface (kg/(m s)), γ the share that reacts, n_f the fibre's atoms per m³."""
+    return 2.0 * share * oxygen_per_kg * air_flux_kg_ms / (math.pi * diameter * fibre_atoms)

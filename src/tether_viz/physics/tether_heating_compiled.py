@@ -18,8 +18,10 @@ from numba.core.types import CompileResultWAP
 from tether_viz.constants import STEFAN_BOLTZMANN_W_M2K4
 from tether_viz.physics.aero import _OFFSET, _SLOPE
 from tether_viz.physics.atmosphere_compiled import density_mean_free_path, table_line
+from tether_viz.physics.tether_heating import OXIDATION_RAMP_K
 
 _SQRT_HALF_PI = math.sqrt(math.pi / 2.0)
+_HALF_SQRT_PI = 0.5 * math.sqrt(math.pi)
 
 
 @njit(cache=True, inline="always")
@@ -74,6 +76,28 @@ def point_heating(rho, mfp, gas_t, gas_rt, speed, sin_psi, diameter, accommodati
     return (1.0 - phi) * cont + phi * fm_a, phi * fm_b
 
 
+@njit(cache=True)
+def point_air_flux(rho, mfp, gas_rt, speed, sin_psi, diameter, lees_k):
+    """Mass of air reaching a point's surface per unit length and time (kg/(m s)), bridged like its heating:
+    the free-molecular flux and, in continuum flow, the heating's by the Reynolds analogy (``tether_heating``)."""
+    if rho <= 0.0 or speed <= 0.0:
+        return 0.0
+    phi = _bridging(mfp / diameter)
+    a2 = speed * speed / (2.0 * gas_rt) * sin_psi * sin_psi
+    x = 0.5 * a2
+    i0, i1 = _i0e(x), _i1e(x)
+    fm = rho * diameter * math.sqrt(2.0 * gas_rt) * _HALF_SQRT_PI * (i0 + a2 * (i0 + i1))
+    cont = min(lees_k * math.sqrt(rho) * speed * abs(sin_psi) * math.sqrt(abs(sin_psi)) * 2.0, fm)
+    return (1.0 - phi) * cont + phi * fm
+
+
+@njit(cache=True, inline="always")
+def reacting_share(temperature, onset):
+    """The share of the oxygen atoms arriving that burn the fibre at its temperature (K): 0 below the onset, 1 from
+    ``OXIDATION_RAMP_K`` above it (``tether_heating.reacting_share``)."""
+    return min(max((temperature - onset) / OXIDATION_RAMP_K, 0.0), 1.0)
+
+
 class TetherScalars(NamedTuple):
     """The tether's scalars of ``march``, its ``tprm`` (SI)."""
 
@@ -84,6 +108,9 @@ class TetherScalars(NamedTuple):
     gas_factor: float  # k_B √2 / (2π σ²): R T = gas_factor T / (ρ L)
     strength: float  # cold tensile strength (Pa)
     max_temperature: float  # the fibre's limit (K)
+    oxidation_onset: float  # above it the fibre burns in the air's oxygen (K; inf: it does not)
+    fibre_atoms: float  # the fibre's atoms per m³, one burnt away by each oxygen atom that reacts (1/m³)
+    reaction_heat: float  # heat given to the fibre per oxygen atom that reacts (J)
 
 
 PARAMETERS = TetherScalars._fields
@@ -94,7 +121,9 @@ LINK_ROWS = ("heat_capacity", "diameter", "lees_k", "area")
 _GEOMETRY = {}
 
 
-def march(geometry, links: int, ys, times, temp0, absorbed0, radiated0, first, tprm, tlinks, ret_t, ret_f, *kernel):
+def march(
+    geometry, links: int, ys, times, temp0, absorbed0, radiated0, recession0, first, tprm, tlinks, ret_t, ret_f, *kernel
+):
     """The tether march of a line of ``links`` attached links (``march_line``), the model's ``geometry`` being its
     compiled ``line_geometry`` (``rigid_chain_compiled`` or ``elastic_compiled``): it gives each time's tensions,
     loads and drag points, the march does the rest, the same for both lines. The geometry is called through its
@@ -118,6 +147,7 @@ def march(geometry, links: int, ys, times, temp0, absorbed0, radiated0, first, t
         temp0,
         absorbed0,
         radiated0,
+        recession0,
         first,
         tprm,
         tlinks,
@@ -136,6 +166,7 @@ def march_line(
     temp0,
     absorbed0,
     radiated0,
+    recession0,
     first,
     tprm,
     tlinks,
@@ -152,19 +183,21 @@ def march_line(
     """Advance the drag points' temperatures of a line of n links over the states ys (n_y, n_t) at times
     (n_t,); ``geometry``: the model's ``line_geometry`` as a first-class function (``march``).
 
-    temp0, absorbed0, radiated0: (N·P,) temperature (K) and heat absorbed / radiated per unit length (J/m)
-    at times[0]. first: (2 N·P + 2 N,) the heat input coefficients q_a, q_b of every point and the tension
-    and load of every link at times[0] when known (the last row of the previous march), or empty to
-    evaluate them. tprm: the tether's scalars named in PARAMETERS: environment T_env (K); gas_factor k_B √2 / (2π σ²),
-    so that R T = gas_factor T / (ρ L). tlinks (LINK_ROWS, N): each link's heat capacity ρ c A (J/m K), diameter
-    (m), continuum heating coefficient and strength section (m², at its thinnest). The strength retention curve
-    is (ret_t, ret_f); the rest is the model's kernel (``rigid_chain.Kernel``). Returns (temperature, absorbed,
-    radiated) as (n_t, N·P) and, per link (n_t, N): its tension (N), the load at its inner end (|T u + the drag share
-    it hands to its inner node|, N; 0 when the link pushes), its hottest point (K) and the share of its strength at that
-    temperature in use (inf once it has none). Then stats: [largest tension, attachment load (link 1),
-    load, finite share in use, temperature; the time index and the point of that temperature; the first
-    time index at which a link's load passes its strength or its temperature max_temperature (-1: none)],
-    counting times[0] only when ``first`` is empty; last, ``first`` for a march that starts at times[-1].
+    temp0, absorbed0, radiated0, recession0: (N·P,) temperature (K), heat absorbed / radiated per unit length (J/m)
+    and diameter burnt away (m) at times[0]. first: (3 N·P + 2 N,) the heat input coefficients q_a, q_b and the
+    recession rate (m/s) of every point and the tension and load of every link at times[0] when known (the last row
+    of the previous march), or empty to evaluate them. tprm: the tether's scalars named in PARAMETERS: environment
+    T_env (K); gas_factor k_B √2 / (2π σ²), so that R T = gas_factor T / (ρ L). tlinks (LINK_ROWS, N): each link's
+    heat capacity ρ c A (J/m K), diameter (m), continuum heating coefficient and strength section (m², at its
+    thinnest). The strength retention curve is (ret_t, ret_f); the rest is the model's kernel
+    (``rigid_chain.Kernel``). Returns (temperature, absorbed, radiated) as (n_t, N·P) and, per link (n_t, N): its
+    tension (N), the load at its inner end (|T u + the drag share it hands to its inner node|, N; 0 when the link
+    pushes), its hottest point (K) and the share of its strength at that temperature in use (inf once it has none).
+    Then stats: [largest tension, attachment load (link 1), load, finite share in use, temperature; the time index
+    and the point of that temperature; the first time index at which a link's load passes its strength or its
+    temperature max_temperature (-1: none)], counting times[0] only when ``first`` is empty; then ``first`` for a
+    march that starts at times[-1]; last, the points' diameter burnt away (m, (n_t, N·P); zero unless the fibre
+    oxidises, ``oxidation_onset`` finite).
     """
     emissivity, environment = tprm.emissivity, tprm.environment
     strength, max_temperature = tprm.strength, tprm.max_temperature
@@ -172,6 +205,7 @@ def march_line(
     n_p = quad_s.shape[0]
     n_t = times.shape[0]
     temp, absorbed, radiated, load, tensions, hottest, use, stats, qa, qb = allocate(n_t, n, n_p)
+    recession, rate = np.zeros((n_t, n * n_p)), np.zeros(n * n_p)
     altitude, speed, sin_psi = np.empty(n * n_p), np.empty(n * n_p), np.empty(n * n_p)
     rad_k = np.empty(n)  # each link's radiating factor ε σ π d (W/m K⁴)
     for j in range(n):
@@ -182,6 +216,8 @@ def march_line(
         counted = i > 0 or not known  # a march's first row, when known, is the previous march's last
         if not counted:
             carry_first(first, temp0, absorbed0, radiated0, temp, absorbed, radiated, qa, qb, tensions, load, n, n_p)
+            recession[0, :] = recession0
+            rate[:] = first[2 * n * n_p : 3 * n * n_p]
         else:
             geometry(
                 column(ys, i),
@@ -212,11 +248,14 @@ def march_line(
                     temp0,
                     absorbed0,
                     radiated0,
+                    recession0,
                     temp,
                     absorbed,
                     radiated,
+                    recession,
                     qa,
                     qb,
+                    rate,
                     tprm,
                     tlinks[0, j],
                     tlinks[1, j],
@@ -245,8 +284,20 @@ def march_line(
             strength,
             tlinks[3],
             max_temperature,
+            recession,
         )
-    return temp, absorbed, radiated, tensions, load, hottest, use, stats, last_row(qa, qb, tensions, load)
+    return (
+        temp,
+        absorbed,
+        radiated,
+        tensions,
+        load,
+        hottest,
+        use,
+        stats,
+        last_row(qa, qb, rate, tensions, load),
+        recession,
+    )
 
 
 @njit(cache=True, inline="always")
@@ -260,11 +311,14 @@ def march_point(
     temp0,
     absorbed0,
     radiated0,
+    recession0,
     temp,
     absorbed,
     radiated,
+    recession,
     qa,
     qb,
+    rate,
     tprm,
     heat_capacity,
     diameter,
@@ -279,20 +333,51 @@ def march_point(
 ):
     """Drag point m at times[i]: the air at its altitude (m) from the atmosphere's table, its heat input at the
     wind speed (m/s) and sin ψ there (``point_heating``), its temperature marched from times[i-1]
-    (``advance_point``; at i = 0 the values given); its heat input coefficients are kept in qa, qb."""
+    (``advance_point``; at i = 0 the values given); its heat input coefficients are kept in qa, qb. A fibre that
+    oxidises burns at the oxygen flux times its reacting share at times[i-1] (``point_air_flux``, heat of reaction
+    included), on its diameter at times[i-1]; the diameter lost is marched by the trapezoidal rule (rates in rate)."""
     accommodation, gamma, gas_factor = tprm.accommodation, tprm.gamma, tprm.gas_factor
     rho, mfp = density_mean_free_path(altitude, intercept, slope, inv_step, scale, vacuum)
-    gas_t = 0.0
+    gas_t = oxygen = 0.0
     if not vacuum:
         u, k = table_line(altitude, inv_step, intercept.shape[1])
         gas_t = intercept[2, k] + slope[2, k] * u
+        oxygen = intercept[3, k] + slope[3, k] * u
     gas_rt = gas_factor * gas_t / (rho * mfp) if rho > 0.0 else 1.0
+    lost, full = recession0[m] if i == 0 else recession[i - 1, m], diameter
+    if lost >= diameter:  # burnt through: nothing left to heat or burn
+        hold_point(i, m, temp0, absorbed0, radiated0, temp, absorbed, radiated, recession, qa, qb, rate, lost)
+        return
+    if lost > 0.0:  # the point as it is now: heating ∝ d (free-molecular) or √d, radiation ∝ d, storage ∝ d²
+        shrink = (diameter - lost) / diameter
+        diameter, lees_k = diameter * shrink, lees_k * math.sqrt(shrink)
+        heat_capacity, rad_k = heat_capacity * shrink * shrink, rad_k * shrink
     q_a, q_b = point_heating(rho, mfp, gas_t, gas_rt, speed, sin_psi, diameter, accommodation, gamma, lees_k)
+    burning = 0.0
+    if tprm.oxidation_onset < math.inf:
+        share = reacting_share(temp0[m] if i == 0 else temp[i - 1, m], tprm.oxidation_onset)
+        if share > 0.0:
+            atoms = share * oxygen * point_air_flux(rho, mfp, gas_rt, speed, sin_psi, diameter, lees_k)
+            q_a += atoms * tprm.reaction_heat
+            burning = 2.0 * atoms / (math.pi * diameter * tprm.fibre_atoms)  # d(πd²/4)/dt = −atoms / fibre_atoms
+    if i == 0:
+        temp[0, m], absorbed[0, m], radiated[0, m] = temp0[m], absorbed0[m], radiated0[m]
+        recession[0, m] = recession0[m]
+    else:
+        advance_point(i, m, times, temp, absorbed, radiated, qa[m], qb[m], q_a, q_b, heat_capacity, rad_k, env4)
+        recession[i, m] = min(lost + 0.5 * (times[i] - times[i - 1]) * (rate[m] + burning), full)
+    qa[m], qb[m], rate[m] = q_a, q_b, burning
+
+
+@njit(cache=True, inline="always")
+def hold_point(i, m, temp0, absorbed0, radiated0, temp, absorbed, radiated, recession, qa, qb, rate, lost):
+    """Point m at times[i] once burnt through: its last temperature and heat, no heat input, no burning."""
     if i == 0:
         temp[0, m], absorbed[0, m], radiated[0, m] = temp0[m], absorbed0[m], radiated0[m]
     else:
-        advance_point(i, m, times, temp, absorbed, radiated, qa[m], qb[m], q_a, q_b, heat_capacity, rad_k, env4)
-    qa[m], qb[m] = q_a, q_b
+        temp[i, m], absorbed[i, m], radiated[i, m] = temp[i - 1, m], absorbed[i - 1, m], radiated[i - 1, m]
+    recession[i, m] = lost
+    qa[m], qb[m], rate[m] = 0.0, 0.0, 0.0
 
 
 @njit(cache=True, inline="always")
@@ -325,25 +410,27 @@ def column(ys, i):
 
 
 @njit(cache=True, inline="always")
-def last_row(qa, qb, tensions, load):
-    """The march's ``last``: q_a, q_b (n·n_p,) of every point, then the last row's tension and load (n,)."""
+def last_row(qa, qb, rate, tensions, load):
+    """The march's ``last``: q_a, q_b and the recession rate (n·n_p,) of every point, then the last row's tension
+    and load (n,)."""
     n_q, n = qa.shape[0], tensions.shape[1]
-    last = np.empty(2 * n_q + 2 * n)
+    last = np.empty(3 * n_q + 2 * n)
     for m in range(n_q):
-        last[m], last[n_q + m] = qa[m], qb[m]
+        last[m], last[n_q + m], last[2 * n_q + m] = qa[m], qb[m], rate[m]
     for j in range(n):
-        last[2 * n_q + j], last[2 * n_q + n + j] = tensions[-1, j], load[-1, j]
+        last[3 * n_q + j], last[3 * n_q + n + j] = tensions[-1, j], load[-1, j]
     return last
 
 
 @njit(cache=True, inline="always")
 def carry_first(first, temp0, absorbed0, radiated0, temp, absorbed, radiated, qa, qb, tensions, load, n, n_p):
-    """Row 0 of a march from the previous march's last row (``first``: q_a, q_b, tension, load) and the state."""
+    """Row 0 of a march from the previous march's last row (``first``: q_a, q_b, rate, tension, load) and the
+    state."""
     for m in range(n * n_p):
         temp[0, m], absorbed[0, m], radiated[0, m] = temp0[m], absorbed0[m], radiated0[m]
         qa[m], qb[m] = first[m], first[n * n_p + m]
     for j in range(n):
-        tensions[0, j], load[0, j] = first[2 * n * n_p + j], first[2 * n * n_p + n + j]
+        tensions[0, j], load[0, j] = first[3 * n * n_p + j], first[3 * n * n_p + n + j]
 
 
 @njit(cache=True, inline="always")
@@ -368,11 +455,26 @@ def advance_point(i, m, times, temp, absorbed, radiated, qa0, qb0, q_a, q_b, hea
 
 @njit(cache=True, inline="always")
 def link_rows(
-    i, counted, temp, load, tensions, hottest, use, stats, n, n_p, ret_t, ret_f, strength, area, max_temperature
+    i,
+    counted,
+    temp,
+    load,
+    tensions,
+    hottest,
+    use,
+    stats,
+    n,
+    n_p,
+    ret_t,
+    ret_f,
+    strength,
+    area,
+    max_temperature,
+    recession,
 ):
     """Row i of each link's hottest point and strength in use, and, if counted, the march's running stats (see
     ``march``)."""
-    _link_state(i, temp, load, hottest, use, n, n_p, ret_t, ret_f, strength, area)
+    _link_state(i, temp, load, hottest, use, n, n_p, ret_t, ret_f, strength, area, recession)
     if not counted:
         return
     for j in range(n):
@@ -408,12 +510,19 @@ def _interp(x, xp, fp):
 
 
 @njit(cache=True, inline="always")
-def _link_state(i, temp, load, hottest, use, n, n_p, ret_t, ret_f, strength, area):
-    """Fill row i of hottest (each link's hottest point) and use (load over the strength left there)."""
+def _link_state(i, temp, load, hottest, use, n, n_p, ret_t, ret_f, strength, area, recession):
+    """Fill row i of hottest (each link's hottest point) and use (load over the strength left there: its section at
+    its thinnest, less the most diameter any of its points has burnt away)."""
     for j in range(n):
         hot = temp[i, j * n_p]
+        lost = recession[i, j * n_p]
         for p in range(1, n_p):
             hot = max(hot, temp[i, j * n_p + p])
+            lost = max(lost, recession[i, j * n_p + p])
         hottest[i, j] = hot
+        section = area[j]
+        if lost > 0.0:
+            left = max(math.sqrt(4.0 * section / math.pi) - lost, 0.0)
+            section = 0.25 * math.pi * left * left
         frac = _interp(hot, ret_t, ret_f)
-        use[i, j] = load[i, j] / (strength * frac * area[j]) if frac > 0.0 else math.inf
+        use[i, j] = load[i, j] / (strength * frac * section) if frac > 0.0 and section > 0.0 else math.inf

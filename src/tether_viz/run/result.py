@@ -176,6 +176,7 @@ class Summary(Mapping):
     peak_tether_temperature_K: float | None
     peak_tether_temperature_time_s: float | None
     peak_tether_temperature_altitude_km: float | None  # of the hottest point
+    peak_tether_recession_mm: float | None  # the most diameter any point has burnt away
     tether_first_break_time_s: float | None  # of the first link to break
     tether_first_break_altitude_km: float | None
     tether_first_break_point_altitude_km: float | None

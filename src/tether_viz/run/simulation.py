@@ -102,6 +102,10 @@ chain. Along circular ground tracks a table 5 s old is within 0.54 % of pymsis a
 NRLMSIS_BAND_FACTOR, NRLMSIS_SPEED_BOUND_M_S, NRLMSIS_MARGIN_M = 1.5, 12e3, 20e3
 """A refresh remakes the table within ±(1.5 tether lengths + 5 s × 12 km/s + 20 km) of the capsule's altitude:
 no node of the chain (a line stretched 50 %, faster than escape speed) leaves that band before the next one."""
+BURN_REFRESH_S, BURN_WATCH_S = 1.0, 10.0
+"""How often (s) a line that burns (``material = "carbon"``) has its drag diameters, masses and stiffness remade from
+the diameter its points have burnt away: every BURN_REFRESH_S once a point is at its oxidation onset or has burnt,
+every BURN_WATCH_S before (docs/materials.md, "High-temperature fibres", measures the effect)."""
 SWING_RTOL = 1e-10
 """Relative tolerance of the swing phase (a few dozen steps; it sets the release state)."""
 
@@ -405,10 +409,13 @@ def _simulate(scenario: Scenario, sinks: tuple, member: int = 0) -> Result:
         cut_now = _events(reentry.model, run.earth, scenario.end_altitude, scenario.cut_altitude).get(Stop.TETHER_CUT)
         if cut_now is not None and cut_now(y_start) <= 0.0:  # released at or below the cut altitude: let go now
             reentry, y_start = _cut_loose(run, reentry, t_stop, y_start)
+        burns = scenario.links > 0 and scenario.material.oxidation_onset_K < math.inf
+        next_air = t_stop + air.refresh_s if air.refreshed else math.inf
         while True:
             events = _events(reentry.model, run.earth, scenario.end_altitude, scenario.cut_altitude)
             # a chunk ends where the capsule passes the end altitude over the model's datum (the sphere's: exact)
             end_radius = reentry.model.chain.earth_radius + scenario.end_altitude
+            next_burn = t_stop + (BURN_REFRESH_S if run.tether.burning() else BURN_WATCH_S) if burns else math.inf
             stop, detail, t_stop, y_stop = _integrate(
                 run,
                 reentry,
@@ -416,15 +423,19 @@ def _simulate(scenario: Scenario, sinks: tuple, member: int = 0) -> Result:
                 y_start,
                 events,
                 reentry.model.radius_test(end_radius, -1),
-                t_stop + air.refresh_s if air.refreshed else math.inf,
+                min(next_air, next_burn),
             )
+            air_due = next_air <= next_burn
+            if stop in (Stop.TETHER_BREAK, Stop.TETHER_CUT) or stop == Stop.REFRESH and air_due:
+                next_air = t_stop + air.refresh_s if air.refreshed else math.inf
             if stop == Stop.TETHER_BREAK:
                 reentry, y_start = _break(run, reentry, t_stop, y_stop)
             elif stop == Stop.TETHER_CUT:
                 reentry, y_start = _cut_loose(run, reentry, t_stop, y_stop)
             elif stop == Stop.REFRESH:
                 y_start = y_stop
-                reentry = dataclasses.replace(reentry, model=air.apply(reentry.model, t_stop, y_stop))
+                model = air.apply(reentry.model, t_stop, y_stop) if air_due else reentry.model
+                reentry = dataclasses.replace(reentry, model=_burnt(model, run.tether) if burns else model)
             else:
                 break
         if stop == Stop.END_ALTITUDE and scenario.end_altitude == 0.0:
@@ -479,6 +490,18 @@ class _Air:
         return model.with_atmosphere(
             self.table if sc.density_scale == 1.0 else Scaled(self.table, sc.density_scale), radius
         )
+
+
+def _burnt(model, tether: TetherState):
+    """The model with its attached links' drag diameters, masses and stiffness as the line has burnt so far (their
+    mean over each link's drag points); the model itself while nothing has burnt."""
+    burnt = tether.burnt_line()
+    if burnt is None:
+        return model
+    diameters, sections = burnt
+    sc, k = tether.scenario, tether.intact
+    masses = np.concatenate(([sc.capsule_mass], np.asarray(sc.link_masses[:k]) * sections))
+    return model.with_line(masses, diameters, np.asarray(sc.link_stiffness[:k]) * sections)
 
 
 def _break(run: _Run, reentry: _Phase, t: float, y: np.ndarray) -> tuple[_Phase, np.ndarray]:

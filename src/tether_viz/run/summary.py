@@ -102,6 +102,7 @@ TETHER_KEYS = (
     "peak_tether_temperature_K",
     "peak_tether_temperature_time_s",
     "peak_tether_temperature_altitude_km",
+    "peak_tether_recession_mm",
     "tether_first_break_time_s",
     "tether_first_break_altitude_km",
     "tether_first_break_point_altitude_km",
@@ -146,6 +147,7 @@ def _tether_summary(scenario, samples: list, ts, breaks: list, cut: dict) -> dic
         "peak_tether_temperature_K": ts.peak_temperature if rel else None,
         "peak_tether_temperature_time_s": ts.peak_temperature_time,
         "peak_tether_temperature_altitude_km": km(ts.peak_temperature_altitude),
+        "peak_tether_recession_mm": ts.peak_recession * 1e3 if rel else None,
         **{
             f"tether_{which}_{key}": value
             for which, brk in (("first_break", first), ("break", last))
@@ -403,6 +405,14 @@ def _key_docs() -> tuple[KeyDoc, ...]:
             "km",
             1.0,
             "the hottest point's altitude",
+        ),
+        (
+            "peak_tether_recession_mm",
+            "tether",
+            "peak tether recession",
+            "mm",
+            1.0,
+            "the most diameter any drag point has burnt away (0 unless the fibre oxidises: carbon)",
         ),
         *(
             (f"tether_{which}_{k}", "tether", f"{label} break: {name}", unit, 1.0, f"{meaning}, {what}")

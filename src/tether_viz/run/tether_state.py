@@ -19,7 +19,14 @@ from tether_viz.physics import (
 )  # the tether's scalars (PARAMETERS); the model gives the march
 from tether_viz.physics.atmosphere import GAS_FACTOR
 from tether_viz.physics.stepper import subdivide
-from tether_viz.physics.tether_heating import CYLINDER_K, GAMMA_AIR, LEES_MEAN
+from tether_viz.physics.tether_heating import (
+    AVOGADRO_PER_MOL,
+    CARBON_MOLAR_MASS_KG_MOL,
+    CO_FORMATION_HEAT_J_MOL,
+    CYLINDER_K,
+    GAMMA_AIR,
+    LEES_MEAN,
+)
 
 MAX_DT_S = 0.25
 """Largest step of the temperature march (s); within the heat pulse the integrator's own steps are shorter.
@@ -29,6 +36,10 @@ REFINE_POINTS = 41
 """Dense-output samples over the two march intervals around a new peak load (``TetherState._refine_loads``): a
 load spike can be shorter than an integrator step. On the paper's 20 km / 1 mm case the peak loads then agree
 with a 0.002 s march within 0.01 % on both steppings (tests/test_tether_heating.py holds 0.1 % against 0.01 s)."""
+
+BURNT_THROUGH_LEFT = 0.01
+"""The share of its diameter a burnt-through point keeps in the line's drag and mass (``burnt_line``): a node's mass
+may not go to zero (its acceleration would). Such a point has no strength left: the line breaks there."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +66,8 @@ class _History:
     hottest: np.ndarray
     use: np.ndarray
     stats: np.ndarray  # see tether_compiled.march
-    last: np.ndarray  # q_a, q_b, tension, load at times[-1] (tether_compiled.march's ``first``)
+    last: np.ndarray  # q_a, q_b, recession rate, tension, load at times[-1] (tether_compiled.march's ``first``)
+    recession: np.ndarray  # diameter burnt away (m) per point (n, ·)
 
 
 class TetherState:
@@ -64,7 +76,8 @@ class TetherState:
     Peaks over the run: ``peak_tension`` (N, any link), ``peak_attachment_load`` (N, the force the tether
     exerts on the capsule), ``peak_load`` (N, any link's inner end), ``peak_use`` (largest share of the
     strength at temperature in use), ``peak_temperature`` (K) with its time and the altitude of that point,
-    and ``would_break``: the first ``Crossing`` (also when the tether is unbreakable).
+    ``peak_recession`` (m: the most diameter any point has burnt away) and ``would_break``: the first ``Crossing``
+    (also when the tether is unbreakable).
     """
 
     def __init__(self, scenario, links: int):
@@ -84,6 +97,9 @@ class TetherState:
             gas_factor=GAS_FACTOR,
             strength=self.strength,
             max_temperature=self.max_temperature,
+            oxidation_onset=m.oxidation_onset_K,
+            fibre_atoms=m.density_kg_m3 * AVOGADRO_PER_MOL / CARBON_MOLAR_MASS_KG_MOL,  # carbon: the fibre that burns
+            reaction_heat=CO_FORMATION_HEAT_J_MOL / AVOGADRO_PER_MOL,
         )
         self._tprm = tether_compiled.TetherScalars(**{k: float(v) for k, v in tether.items()})
         d = scenario.link_diameters
@@ -101,6 +117,7 @@ class TetherState:
         self.temp = np.full(links * self.points, scenario.tether_initial_temperature)
         self.absorbed = np.zeros(links * self.points)
         self.radiated = np.zeros(links * self.points)
+        self.recession = np.zeros(links * self.points)
         self.t: float | None = None
         self.last: _History | None = None
         self.peak_tension = 0.0
@@ -110,14 +127,17 @@ class TetherState:
         self.peak_temperature = scenario.tether_initial_temperature
         self.peak_temperature_time: float | None = None
         self.peak_temperature_altitude: float | None = None
+        self.peak_recession = 0.0
         self.would_break: Crossing | None = None
 
-    def _march(self, model, ys, times, temp0, absorbed0, radiated0, first=np.empty(0)) -> _History:
+    def _march(self, model, ys, times, temp0, absorbed0, radiated0, recession0, first=np.empty(0)) -> _History:
         k = self.intact * self.points
         if not self.intact:  # no tether: nothing to march (the kernel would still solve the motion)
             empty = np.empty((len(times), 0))
             stats = np.array([0.0, 0.0, 0.0, 0.0, -math.inf, 0.0, 0.0, -1.0])
-            return _History(np.asarray(times), empty, empty, empty, empty, empty, empty, empty, stats, np.empty(0))
+            return _History(
+                np.asarray(times), empty, empty, empty, empty, empty, empty, empty, stats, np.empty(0), empty
+            )
         if self._packed[0] is not model:
             self._packed = (model, (self._tprm, self._tlinks, *self.retention, *model.chain.kernel))
         out = model.march(
@@ -126,6 +146,7 @@ class TetherState:
             temp0[:k],
             absorbed0[:k],
             radiated0[:k],
+            np.ascontiguousarray(recession0[:k]),
             first,
             *self._packed[1],
         )
@@ -134,7 +155,9 @@ class TetherState:
     def start(self, t: float, model, y: np.ndarray):
         """Begin at the release: time t (s), state y of the reentry model (``physics.reentry``)."""
         self.t = t
-        self.last = self._march(model, y[:, None], np.array([t]), self.temp, self.absorbed, self.radiated)
+        self.last = self._march(
+            model, y[:, None], np.array([t]), self.temp, self.absorbed, self.radiated, self.recession
+        )
         self._track(model, self.last, None, lambda _: y)
 
     def advance(self, model, step_ends: np.ndarray, sol, sample_times: np.ndarray) -> _History:
@@ -144,12 +167,14 @@ class TetherState:
         times = subdivide(np.concatenate(([self.t], step_ends[1:])), MAX_DT_S)
         if sample_times.size:
             times = np.union1d(times, sample_times)
-        return self._march(model, sol(times), times, self.temp, self.absorbed, self.radiated, self._first(model))
+        return self._march(
+            model, sol(times), times, self.temp, self.absorbed, self.radiated, self.recession, self._first(model)
+        )
 
     def _first(self, model) -> np.ndarray:
         """The last march's end values when it marched this model (not cut since), else empty."""
         last = self.last
-        if last is None or self._packed[0] is not model or last.last.size != 2 * self.intact * (self.points + 1):
+        if last is None or self._packed[0] is not model or last.last.size != self.intact * (3 * self.points + 2):
             return np.empty(0)
         return last.last
 
@@ -196,7 +221,8 @@ class TetherState:
         """Share of link j's strength in use at time t inside march interval i (temperature linear there)."""
         w = (t - hist.times[i - 1]) / (hist.times[i] - hist.times[i - 1])
         temp = (1.0 - w) * hist.temp[i - 1] + w * hist.temp[i]
-        one = self._march(model, sol(np.array([t])), np.array([t]), temp, hist.absorbed[i], hist.radiated[i])
+        lost = (1.0 - w) * hist.recession[i - 1] + w * hist.recession[i]
+        one = self._march(model, sol(np.array([t])), np.array([t]), temp, hist.absorbed[i], hist.radiated[i], lost)
         return float(one.use[0, j])
 
     def commit(self, model, t_end: float, sol, hist: _History, crossing: Crossing | None) -> _History:
@@ -204,9 +230,12 @@ class TetherState:
         if t_end < hist.times[-1]:
             keep = hist.times < t_end
             times = np.append(hist.times[keep], t_end)
-            hist = self._march(model, sol(times), times, self.temp, self.absorbed, self.radiated, self._first(model))
+            hist = self._march(
+                model, sol(times), times, self.temp, self.absorbed, self.radiated, self.recession, self._first(model)
+            )
         k = self.intact * self.points
         self.temp[:k], self.absorbed[:k], self.radiated[:k] = hist.temp[-1], hist.absorbed[-1], hist.radiated[-1]
+        self.recession[:k] = hist.recession[-1]
         self.t = t_end
         self.last = hist
         self._track(model, hist, crossing, sol)
@@ -231,7 +260,7 @@ class TetherState:
         for i in rows:
             times = np.linspace(hist.times[max(i - 1, 0)], hist.times[min(i + 1, last)], REFINE_POINTS)
             temp = hist.temp[i]  # the loads do not depend on it
-            one = self._march(model, sol(times), times, temp, temp, temp)
+            one = self._march(model, sol(times), times, temp, temp, temp, hist.recession[i])
             self.peak_tension = max(self.peak_tension, float(one.stats[0]))
             self.peak_attachment_load = max(self.peak_attachment_load, float(one.stats[1]))
             self.peak_load = max(self.peak_load, float(one.stats[2]))
@@ -244,6 +273,8 @@ class TetherState:
         self.peak_attachment_load = max(self.peak_attachment_load, attachment)
         self.peak_load = max(self.peak_load, load)
         self.peak_use = max(self.peak_use, use)
+        if hist.recession.size:
+            self.peak_recession = max(self.peak_recession, float(hist.recession[-1].max()))
         if temp > self.peak_temperature:
             i, m = int(i), int(m)
             self.peak_temperature = float(temp)
@@ -259,11 +290,29 @@ class TetherState:
         s = model.chain.quad_s[p]
         return float(np.linalg.norm(r[j] + s * (r[j + 1] - r[j])) - model.chain.earth_radius)
 
+    def burning(self) -> bool:
+        """Whether an attached point has burnt or is at or above the fibre's oxidation onset."""
+        k = self.intact * self.points
+        onset = self.scenario.material.oxidation_onset_K
+        return bool(k) and (self.recession[:k].max() > 0.0 or self.temp[:k].max() >= onset)
+
+    def burnt_line(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Each attached link's mean diameter (m) and mean section as a share of its own, over its drag points, as
+        burnt so far; None while nothing has burnt."""
+        k, p = self.intact, self.points
+        lost = self.recession[: k * p].reshape(k, p)
+        if not k or not lost.any():
+            return None
+        d = np.asarray(self.scenario.link_diameters[:k], float)
+        left = np.clip(d[:, None] - lost, BURNT_THROUGH_LEFT * d[:, None], None) / d[:, None]
+        return d * left.mean(axis=1), (left * left).mean(axis=1)
+
     def cut(self, link: int):
         """Links ``link`` and beyond leave (1-based); their points stop being marched."""
         self.intact = link - 1
         k = self.intact * self.points
         self.temp[k:] = np.nan
+        self.recession[k:] = np.nan
 
     def at(self, t: float, model, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Per link of the run (N,) at time t inside the last march, state y of the model: hottest point (K),
@@ -284,8 +333,9 @@ class TetherState:
                 i = int(np.clip(np.searchsorted(times, t), 1, len(times) - 1))
                 w = float(np.clip((t - times[i - 1]) / (times[i] - times[i - 1]), 0.0, 1.0))
                 points = (1.0 - w) * hist.temp[i - 1] + w * hist.temp[i]
+                lost = (1.0 - w) * hist.recession[i - 1] + w * hist.recession[i]
             else:
-                points = hist.temp[0]
-            one = self._march(model, y[:, None], np.array([t]), points, points, points)
+                points, lost = hist.temp[0], hist.recession[0]
+            one = self._march(model, y[:, None], np.array([t]), points, points, points, lost)
             temp[:k], load[:k], use[:k] = one.hottest[0], one.load[0], one.use[0]
         return temp, load, use, broken
