@@ -39,3 +39,14 @@ def test_retention_falls_from_one_to_zero_at_the_limit(name):
     t, f = zip(*m.strength_retention, strict=True)
     assert f[0] == 1.0 and f[-1] == 0.0 and t[-1] == m.max_temperature_K
     assert all(a < b for a, b in zip(t, t[1:])) and all(a >= b for a, b in zip(f, f[1:]))
+
+
+def test_a_line_that_starts_at_its_limit_is_refused_naming_the_key():
+    """A tether whose initial temperature is at or past its fibre's limit would start destroyed: exit 2's message."""
+    from tether_viz.scenario.case import ScenarioError, from_dict
+
+    base = {"length_km": 20.0, "diameter_mm": 1.0, "material": "zylon"}
+    from_dict({"tether": {**base, "initial_temperature_K": 922.0}})
+    with pytest.raises(ScenarioError) as info:
+        from_dict({"tether": {**base, "initial_temperature_K": 923.0}})
+    assert info.value.key == "tether.initial_temperature_K" and "923 K" in str(info.value)

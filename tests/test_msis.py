@@ -216,3 +216,13 @@ def test_a_band_refresh_is_the_whole_table_inside_the_band_and_the_old_one_outsi
         np.testing.assert_allclose(g[nodes < 61e3], o[nodes < 61e3], rtol=1e-12)
         np.testing.assert_allclose(g[nodes > 152e3], o[nodes > 152e3], rtol=1e-12)
     assert not np.allclose(whole.properties(nodes)[0][inside], old.properties(nodes)[0][inside], rtol=1e-3)
+
+
+def test_a_band_above_the_table_keeps_the_table():
+    """A chain flung beyond 1000 km refreshes a band wholly above the table: nothing to remake, the old table holds
+    (it asked pymsis for no altitudes, which pymsis refuses), to the round-off of remaking its lines."""
+    old = Msis(epoch=EPOCH, t_s=0.0, latitude_deg=10.0, longitude_deg=20.0, **MODERATE)
+    new = old.at(600.0, -35.0, 120.0, band_m=(1.2e6, 1.4e6))
+    nodes = STEP_M * np.arange(int(TOP_M / STEP_M) + 1)
+    for g, o in zip(new.properties(nodes), old.properties(nodes)):
+        np.testing.assert_allclose(g, o, rtol=1e-12)

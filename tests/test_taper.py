@@ -9,7 +9,7 @@ import pytest
 from tether_viz.physics.atmosphere import atmosphere_model
 from tether_viz.physics.rigid_chain import LINK_ROWS
 from tether_viz.run.simulation import reentry_chain, reentry_model, simulate
-from tether_viz.scenario.case import from_dict
+from tether_viz.scenario.case import ScenarioError, from_dict
 
 ZYLON_RHO, ZYLON_SIGMA, ZYLON_E = 1560.0, 5.8e9, 270e9  # docs/materials.md
 BASE = {"name": "taper", "tether": {"length_km": 20.0, "diameter_mm": 2.0, "links": 4}}
@@ -80,3 +80,10 @@ def test_a_slight_taper_is_the_uniform_line():
     uniform = simulate(from_dict(BASE)).summary["peak_heat_flux_W_m2"]
     slight = simulate(_taper(1.9998)).summary["peak_heat_flux_W_m2"]
     assert slight == pytest.approx(uniform, rel=2e-3) and slight != uniform
+
+
+def test_a_taper_without_links_is_refused_naming_the_key():
+    """The bare capsule (links = 0) has no line to taper: exit 2's message, not a division by zero later."""
+    with pytest.raises(ScenarioError) as info:
+        from_dict({"tether": {"length_km": 20.0, "diameter_mm": 1.0, "links": 0, "capsule_end_diameter_mm": 2.0}})
+    assert info.value.key == "tether.capsule_end_diameter_mm" and "links is 0" in str(info.value)

@@ -6,10 +6,16 @@ import sys
 
 from tether_viz.cli.commands import RecorderPathError, cmd_run, recorder_process
 from tether_viz.cli.parser import build_parser
+from tether_viz.cli.terminal import inert_output
 from tether_viz.record import live
 
 
 def main(argv=None) -> int:
+    with inert_output():  # what it echoes (paths, keys, names) cannot drive the terminal
+        return _main(argv)
+
+
+def _main(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     error = live.options_error(args) if args.func is cmd_run else ""
@@ -45,4 +51,9 @@ def _call(args) -> int:
         return 130
     except BrokenPipeError:  # the reader of stdout went away (`| head`): say nothing more (Python's docs, signal)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as err:  # a file the command could not write (a full disk); the writers name it
+        if not err.filename:
+            raise
+        print(f"tether-viz: could not write {err.filename}: {err.strerror}", file=sys.stderr)
         return 1

@@ -60,7 +60,9 @@ def recorder_process(args):
 def _recording_paths(args, scenario) -> dict:
     """The paths given by --rrd/--mcap (default: under recordings/, named after the scenario) of each kind
     written, created empty if they are not there."""
-    stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario.name) or "run"
+    from tether_viz.scenario.text import file_stem
+
+    stem = file_stem(scenario.name)
     paths = {kind: Path(getattr(args, kind) or f"recordings/{stem}.{kind}") for kind in _files(args)}
     for path in paths.values():
         try:
@@ -95,6 +97,8 @@ def cmd_check(args) -> int:
     except recording.RecordingError as err:
         print(f"tether-viz check: error: {err}", file=sys.stderr)
         return 2
+    if rec.damage:
+        print(f"tether-viz check: warning: {rec.damage}", file=sys.stderr)
     if not rec.complete and not args.allow_incomplete:
         print(
             f"tether-viz check: error: {args.recording}: the recording is incomplete (the run never wrote its "
@@ -151,17 +155,26 @@ def cmd_run(args) -> int:
 
 
 def cmd_study(args) -> int:
-    from tether_viz.studies.executor import ExecutorError
+    from tether_viz.studies.executor import ExecutorError, SchedulerLost
     from tether_viz.run.report import number_text
-    from tether_viz.studies.sweep import load_study, run_study
+    from tether_viz.scenario.text import file_stem
+    from tether_viz.studies.sweep import CASE_LOG, StudyError, load_study, run_study
+    from tether_viz.studies.tables import whole_lines
 
     study = load_study(args.study)
-    out = Path(args.out or Path("recordings") / "studies" / study.name)
+    out = Path(args.out or Path("recordings") / "studies" / file_stem(study.name))
     where = f"the Dask cluster at {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} cores"
     print(f"tether-viz: {len(study.cases)} cases and their untethered twins on {where} -> {out}", file=sys.stderr)
     try:
-        rows = run_study(study, out, workers=args.workers, progress=not args.quiet, scheduler=args.scheduler)
-    except ExecutorError as err:
+        rows = run_study(
+            study, out, workers=args.workers, progress=not args.quiet, scheduler=args.scheduler, resume=args.resume
+        )
+    except (KeyboardInterrupt, OSError, SchedulerLost) as err:
+        if isinstance(err, OSError) and not err.filename:
+            raise
+        kept = f"{len(whole_lines(out / CASE_LOG))} of {len(study.cases)} cases are in {out / CASE_LOG}"
+        return _stopped("study", err, kept)
+    except (StudyError, ExecutorError) as err:
         print(f"tether-viz study: error: {err}", file=sys.stderr)
         return 2
     cols = [
@@ -193,13 +206,14 @@ def cmd_study(args) -> int:
 
 def cmd_disperse(args) -> int:
     from tether_viz.studies.dispersion import DispersionError, load_dispersion, run_dispersion
-    from tether_viz.studies.executor import ExecutorError
+    from tether_viz.studies.executor import ExecutorError, SchedulerLost
     from tether_viz.run.report import number_text
+    from tether_viz.scenario.text import file_stem
     from tether_viz.studies.tables import TableError, read_log
 
     try:
         disp = load_dispersion(args.dispersion)
-        out = Path(args.out or Path("recordings") / "dispersions" / disp.name)
+        out = Path(args.out or Path("recordings") / "dispersions" / file_stem(disp.name))
         where = f"the Dask cluster at {args.scheduler}" if args.scheduler else f"{args.workers or 'all'} cores"
         twins = " and their untethered twins" if disp.twins else ""
         print(f"tether-viz: {disp.samples} samples{twins} (seed {disp.seed}) on {where} -> {out}", file=sys.stderr)
@@ -213,14 +227,11 @@ def cmd_disperse(args) -> int:
                 resume=args.resume,
                 parquet=args.parquet,
             )
-        except KeyboardInterrupt:
-            kept = len(read_log(out / "samples.csv"))
-            print(
-                f"tether-viz: interrupted; {kept} of {disp.samples} samples are in {out / 'samples.csv'}; "
-                f"run again with --resume to complete the rest",
-                file=sys.stderr,
-            )
-            return 130
+        except (KeyboardInterrupt, OSError, SchedulerLost) as err:
+            if isinstance(err, OSError) and not err.filename:
+                raise
+            kept = f"{len(read_log(out / 'samples.csv'))} of {disp.samples} samples are in {out / 'samples.csv'}"
+            return _stopped("disperse", err, kept)
     except (DispersionError, TableError, ExecutorError) as err:
         print(f"tether-viz disperse: error: {err}", file=sys.stderr)
         return 2
@@ -247,12 +258,13 @@ def cmd_disperse(args) -> int:
 
 
 def cmd_design(args) -> int:
+    from tether_viz.scenario.text import file_stem
     from tether_viz.studies.design import DesignError, load_design, run_design
-    from tether_viz.studies.executor import ExecutorError
+    from tether_viz.studies.executor import ExecutorError, SchedulerLost
 
     try:
         design = load_design(args.design)
-        out = Path(args.out or Path("recordings") / "designs" / design.name)
+        out = Path(args.out or Path("recordings") / "designs" / file_stem(design.name))
         where = f"the Dask cluster at {args.dask}" if args.dask else f"{args.workers or 'all'} cores"
         print(
             f"tether-viz: design search {design.name}: {design.trials} trials ({design.sampler}, seed {design.seed}) "
@@ -263,13 +275,8 @@ def cmd_design(args) -> int:
             run = run_design(
                 design, out, workers=args.workers, scheduler=args.dask, progress=not args.quiet, resume=args.resume
             )
-        except KeyboardInterrupt:
-            print(
-                f"tether-viz: interrupted; the finished trials are in {out / 'study.journal'}; run again with "
-                "--resume to complete the budget",
-                file=sys.stderr,
-            )
-            return 130
+        except (KeyboardInterrupt, SchedulerLost) as err:
+            return _stopped("design", err, f"the finished trials are in {out / 'study.journal'}", "the budget")
     except (DesignError, ExecutorError) as err:
         print(f"tether-viz design: error: {err}", file=sys.stderr)
         return 2
@@ -283,13 +290,30 @@ def cmd_design(args) -> int:
     return 0
 
 
+def _stopped(command: str, err: BaseException, kept: str, rest: str = "the rest") -> int:
+    """Report a study, dispersion or design search stopped partway (Ctrl+C, a file it could not write, a lost Dask
+    scheduler), what it ``kept`` and how to complete ``rest``; its exit code: 130 interrupted, else 1."""
+    if isinstance(err, KeyboardInterrupt):
+        what, how = "tether-viz: interrupted", "run again with --resume"
+    elif isinstance(err, OSError):
+        what, how = (
+            f"tether-viz: could not write {err.filename}: {err.strerror}",
+            "free some space and run again with --resume",
+        )
+    else:
+        what, how = f"tether-viz {command}: error: {err}", "run again with --resume (here, or on another cluster)"
+    print(f"{what}; {kept}; {how} to complete {rest}", file=sys.stderr)
+    return 130 if isinstance(err, KeyboardInterrupt) else 1
+
+
 def _cell(value) -> str:
     """A table cell: numbers to 4 significant digits."""
     return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
-def _view_result(path: str, quiet: bool):
-    """The Result to show: a recording loaded as is, or a scenario (.toml) simulated first (with progress)."""
+def _view_result(path: str, quiet: bool, salvage: bool = False):
+    """The Result to show: a recording loaded as is (``salvage``: the part before any damage, what was dropped
+    said on stderr), or a scenario (.toml) simulated first (with progress)."""
     p = Path(path)
     if p.suffix.lower() == ".toml":
         from tether_viz.scenario.case import load_scenario
@@ -303,7 +327,7 @@ def _view_result(path: str, quiet: bool):
     if p.is_dir() or p.suffix.lower() not in (".mcap", ".rrd"):
         raise _ViewInputError(f"{path}: expected a recording (.mcap or .rrd) or a scenario (.toml)")
     try:
-        from tether_viz.record.readback import load
+        from tether_viz.record.readback import load_recording
     except ImportError as err:
         raise _ViewInputError(
             f"cannot read recordings: tether_viz.record.readback.load is not available ({err})"
@@ -311,11 +335,16 @@ def _view_result(path: str, quiet: bool):
     from tether_viz.record.readback import RecordingError
 
     try:
-        return load(p)
+        rec = load_recording(p, salvage=salvage)
     except RecordingError as err:
         raise _ViewInputError(str(err)) from None
     except (OSError, ValueError, KeyError) as err:
         raise _ViewInputError(f"{path}: cannot read the recording: {err}") from None
+    if rec.damage:
+        print(f"tether-viz: warning: {rec.damage}", file=sys.stderr)
+    if not len(rec.result.t):
+        raise _ViewInputError(f"{path}: the recording holds no samples to show")
+    return rec.result
 
 
 class _ViewInputError(Exception):
@@ -334,7 +363,7 @@ def cmd_view(args) -> int:
         )
         return 2
     try:
-        frames = build_frames(_view_result(args.input, args.quiet))
+        frames = build_frames(_view_result(args.input, args.quiet, args.salvage))
         app = serve(
             frames,
             host=args.host,
@@ -365,7 +394,7 @@ def cmd_export(args) -> int:
         )
         return 2
     try:
-        result = _view_result(args.input, args.quiet)
+        result = _view_result(args.input, args.quiet, args.salvage)
         if args.czml:
             from tether_viz.view.czml import write_czml
 

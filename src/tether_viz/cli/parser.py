@@ -21,6 +21,8 @@ CAMERA_MODES = (
     "the right) or earth (the whole Earth)"
 )
 
+SALVAGE_HELP = "read the part of a truncated or damaged recording before the damage (stderr says what was dropped)"
+
 
 def _scene_arguments(command: argparse.ArgumentParser, camera: str, default: str, where: str) -> None:
     """--camera and --tether-scale, shared by ``view`` and ``export``."""
@@ -96,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="EXPECTATIONS.toml",
         help="a TOML file of [[expect]] tables with expr (and note) (repeatable)",
     )
-    check.add_argument("--salvage", action="store_true", help="read the intact prefix of a truncated recording")
+    check.add_argument("--salvage", action="store_true", help=SALVAGE_HELP)
     check.add_argument(
         "--allow-incomplete", action="store_true", help="check a recording whose run never finished (no summary)"
     )
@@ -107,7 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
         "study",
         help="sweep scenario keys; each case and its untethered twin; CSV + figures",
         description="Run a parameter study: every combination of the swept values, each with its "
-        "untethered twin (same swing, links = 0), in parallel. Writes table.csv and "
+        "untethered twin (same swing, links = 0), in parallel. Each finished case is "
+        "appended to DIR/cases.jsonl; --resume runs only the missing ones. Writes table.csv and "
         "PNG figures like the paper's Figs. 5-10 into --out. Exit 1 if a case failed "
         "(it is in the table with its reason).",
     )
@@ -118,6 +121,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--scheduler",
         metavar="tcp://HOST:PORT",
         help="run on this Dask distributed cluster instead of local processes (needs tether_viz[dask])",
+    )
+    study.add_argument(
+        "--resume",
+        action="store_true",
+        help="complete an interrupted study in --out: run only the cases not yet in cases.jsonl",
     )
     study.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=cmd_study)
@@ -210,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="allow a --host that is not loopback (exposes the viewer to the network)",
     )
     _scene_arguments(view, "initial camera mode", "(default: follow; switch in the GUI)", "viewer")
+    view.add_argument("--salvage", action="store_true", help=SALVAGE_HELP)
     view.add_argument("-q", "--quiet", action="store_true", help="no progress bar when simulating a scenario")
     view.set_defaults(func=cmd_view)
 
@@ -233,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
         "tether over time, Earth-fixed, coloured by temperature)",
     )
     _scene_arguments(export, "camera mode of the replay", "(default: follow)", "replay")
+    export.add_argument("--salvage", action="store_true", help=SALVAGE_HELP)
     export.add_argument(
         "--duration",
         type=float,

@@ -162,12 +162,22 @@ def scaled(key: str, value):
 
 
 def value_text(key: str, value) -> str:
-    """One value of a key for a title or legend, e.g. "tether length = 20 km"."""
+    """One value of a key for a title or legend, e.g. "tether length = 20 km"; a value that is text ``plain``."""
     name, unit, _ = quantity(key)
     v = scaled(key, value)
     if isinstance(v, numbers.Real) and not isinstance(v, bool):
         return f"{name} = {v:g} {unit}".rstrip()
-    return f"{name} = {v}"
+    return f"{name} = {plain(str(v))}"
+
+
+def plain(text: str) -> str:
+    """Text from a file (a name, a string value) for a matplotlib title or legend, drawn as it is: its "$" escaped,
+    so that a pair of them is not read as mathtext (which raises on what it cannot parse).
+
+    >>> plain("$5 or $6")
+    '\\\\$5 or \\\\$6'
+    """
+    return text.replace("$", r"\$")
 
 
 def longitude_text(lon_deg: float) -> str:

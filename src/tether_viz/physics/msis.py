@@ -233,18 +233,19 @@ class Msis:
         else:
             values = np.empty((4, _NODES_M.size))
         geodetic = np.maximum(_NODES_M[nodes] + self.altitude_offset_m, 0.0)
-        rho, t, mfp, oxygen = _profile_rows(
-            self.epoch,
-            self.t_s,
-            self.latitude_deg,
-            self.longitude_deg,
-            geodetic,
-            self.f107_sfu,
-            self.f107a_sfu,
-            self.ap,
-            self.version,
-        )
-        values[:, nodes] = np.log(rho), np.log(mfp), t, oxygen
+        if geodetic.size:  # empty: the band lies wholly above the table (a chain beyond 1000 km), nothing to remake
+            rho, t, mfp, oxygen = _profile_rows(
+                self.epoch,
+                self.t_s,
+                self.latitude_deg,
+                self.longitude_deg,
+                geodetic,
+                self.f107_sfu,
+                self.f107a_sfu,
+                self.ap,
+                self.version,
+            )
+            values[:, nodes] = np.log(rho), np.log(mfp), t, oxygen
         intercept, slope = _lines(values)
         object.__setattr__(self, "_intercept", intercept)
         object.__setattr__(self, "_slope", slope)

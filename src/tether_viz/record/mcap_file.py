@@ -6,11 +6,16 @@ chunk, and a chunk is compressed with zstd at level 1 (on these messages 2 % sma
 ``Writer`` uses, and twice as fast). The file's layout is the one mcap's ``Writer`` gives (MCAP spec,
 https://mcap.dev/spec): magic, header; schemas, channels and metadata; chunks, each followed by its
 message indexes; data end; the summary (schemas, channels, statistics, chunk indexes, metadata indexes)
-and its summary offsets; footer, magic. All records but the messages and message indexes are written by
-``mcap.records``. Written to an unbuffered file, every chunk reaches the OS when it is closed, so a
-killed writer loses only its open chunk (``tether_viz.record.readback.salvage`` reads the rest).
+and its summary offsets; footer, magic. The data end holds the CRC-32 of everything before it, so that a
+reader finds a damaged metadata record too (each chunk has its own). All records but the messages and
+message indexes are written by ``mcap.records``. Written to an unbuffered file, every chunk reaches the
+OS when it is closed, so a killed writer loses only its open chunk (``tether_viz.record.readback.salvage``
+reads the rest). A write the file cannot take (a full disk, a file-size limit) cuts the file back to its last
+whole record and raises an OSError naming it, as does every write after it: the file then holds whole records
+up to the failure, for ``salvage`` to read.
 """
 
+import contextlib
 import struct
 import zlib
 from collections import defaultdict
@@ -47,12 +52,14 @@ class McapFile:
         self.stream = stream
         self.chunk_size = chunk_size
         self.position = 0  # bytes written to the stream
+        self.data_crc = 0  # CRC-32 of the data section so far (MCAP spec: from the magic to the data end)
         self.compressor = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
         self.schemas, self.channels = [], []
         self.chunk_indexes, self.metadata_indexes = [], []
         self.counts = defaultdict(int)  # channel id -> messages
         self.metadata_count = 0
         self.start_time, self.end_time = None, None
+        self.failed = None  # the OSError of a write the stream could not take
         self._new_chunk()
         builder = RecordBuilder()
         Header(profile=profile, library=library).write(builder)
@@ -135,7 +142,7 @@ class McapFile:
     def finish(self):
         """Close the open chunk and write the data end, the summary and the footer."""
         self.close_chunk()
-        self._write_record(DataEnd(data_section_crc=0))
+        self._write_record(DataEnd(data_section_crc=self.data_crc))
         summary_start = self.position
         builder, offsets = RecordBuilder(), []
         statistics = Statistics(
@@ -190,5 +197,16 @@ class McapFile:
         return len(data)
 
     def _write(self, data: bytes):
-        self.stream.write(data)
+        if self.failed is not None:
+            raise self.failed
+        try:
+            view = memoryview(data)
+            while view:  # an unbuffered write may take less than it is given (the last bytes that fit)
+                view = view[self.stream.write(view) :]
+        except OSError as err:
+            with contextlib.suppress(OSError):
+                self.stream.truncate(self.position)
+            self.failed = OSError(err.errno, err.strerror, str(getattr(self.stream, "name", "the MCAP stream")))
+            raise self.failed from None
         self.position += len(data)
+        self.data_crc = zlib.crc32(data, self.data_crc)

@@ -27,12 +27,14 @@ the files on SIGTERM, and when the pipe ends without a close (the simulating pro
 sample that reached the pipe is then in files that open. Lost are the samples not yet stacked (fewer than
 ``SEND_EVERY``) and any batches the sender thread had not yet written (normally none; more when the machine is
 busy, since the queue does not make the run wait). A recorder's error in
-the child is raised here as ``RecorderError`` with the child's traceback, at the next sample, event or close.
+the child is raised here as ``RecorderError`` with the child's traceback, at the next sample, event or close; a
+file with no room left (``NO_ROOM``) as that OSError, naming the file.
 Closed before ``start`` (the run did not go ahead), the child is ended at once: it has opened no file.
 Where there is no fork (Windows) the recorders run in this process.
 """
 
 import contextlib
+import errno
 import gc
 import ctypes
 import importlib
@@ -51,6 +53,9 @@ SEND_EVERY = 50
 PIPE_BYTES = 1 << 20
 """Bytes the pipe to the child holds (Linux's default limit for F_SETPIPE_SZ; 64 KiB otherwise): fewer waits of
 the sender thread, which then wakes less often."""
+NO_ROOM = {errno.ENOSPC, errno.EFBIG, getattr(errno, "EDQUOT", errno.ENOSPC)}
+"""The errors of a file system with no room for a recording (full, over a file-size limit, over a quota): the
+child reports them as the OSError, without its traceback, so that the command can say which file it was."""
 PRELOAD = ("tether_viz.scenario.case", "tether_viz.physics.conduction")
 """What an ``early`` child imports besides the recorders' modules, for their ``start``: the pickled Scenario's
 modules and the heat shield's grid (about 0.3 s, numba and scipy)."""
@@ -141,7 +146,7 @@ class RecorderProcess:
                 self.status.close()
                 self.process = None
         if error:
-            raise RecorderError(error)
+            raise _raised(error)
 
     # ----------------------------------------------------------------------------------------------------
     def _fork(self, recorders, names):
@@ -183,7 +188,7 @@ class RecorderProcess:
         if self.child_gone.is_set():
             self.failed = True
             self.process.join()
-            raise RecorderError(self._child_error() or "the recorder process ended")
+            raise _raised(self._child_error() or "the recorder process ended")
         with self._sigint_held():
             self.queue.put(ForkingPickler.dumps((kind, arg)))
         time.sleep(0)  # the GIL to the sender now: the run's compiled calls would hold it for many batches
@@ -216,14 +221,27 @@ class RecorderProcess:
             if caught:
                 signal.raise_signal(signal.SIGINT)  # to the handler it was meant for
 
-    def _child_error(self) -> str:
-        """What went wrong in the child, which has ended: its traceback, or its exit code ("" if none)."""
+    def _child_error(self) -> str | tuple:
+        """What went wrong in the child, which has ended (``_report``), or its exit code ("" if none)."""
         try:
             error = self.status.recv() if self.status.poll() else ""
         except (EOFError, OSError):
             error = ""
         code = self.process.exitcode
         return error or (f"the recorder process ended with exit code {code}" if code else "")
+
+
+def _report(err: BaseException) -> str | tuple:
+    """What the child reports of its error: a file with no room left as (errno, strerror, file), else the
+    traceback."""
+    if isinstance(err, OSError) and err.errno in NO_ROOM and err.filename:
+        return (err.errno, err.strerror, err.filename)
+    return traceback.format_exc()
+
+
+def _raised(error: str | tuple) -> Exception:
+    """The exception to raise here for what the child reported (``_report``)."""
+    return OSError(*error) if isinstance(error, tuple) else RecorderError(error)
 
 
 def _release_free_heap():
@@ -260,7 +278,7 @@ def _make(cls, arguments: tuple | dict):
 
 def _serve(recorders, names, receive, send_end, report):
     """The child: import the classes ``names`` (if any) and make them when told, call the recorders with what
-    arrives, then close them; report a traceback ("" if none)."""
+    arrives, then close them; report their error (``_report``; "" if none)."""
     send_end.close()  # the parent's end: the pipe then ends when the parent does
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _exit)
@@ -284,14 +302,14 @@ def _serve(recorders, names, receive, send_end, report):
                 continue
             for r in recorders:
                 getattr(r, kind)(arg)
-    except BaseException:  # reported to the parent
-        error = traceback.format_exc()
+    except BaseException as err:  # reported to the parent
+        error = _report(err)
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)  # closing is not cut short
         try:
             _close_all(recorders)
-        except BaseException:
-            error = error or traceback.format_exc()
+        except BaseException as err:
+            error = error or _report(err)
         try:
             report.send(error)
         except OSError:  # the parent is gone

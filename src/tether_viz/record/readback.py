@@ -7,14 +7,15 @@
 Both formats hold exact SI copies of every Sample field (MCAP ``/sample``, Rerun ``/data/<field>``),
 so the Result round-trips to float precision. A recording that was killed mid-run has no summary and
 is "incomplete"; an MCAP file cut mid-chunk has no footer and is read with ``salvage=True`` (or
-rewritten into a clean file with ``salvage(path, out)``).
+rewritten into a clean file with ``salvage(path, out)``). A damaged file (cut, overwritten, a range
+repeated) is a RecordingError, or with ``salvage=True`` the samples before the damage, with
+``Recording.damage`` saying what was dropped; no length field read from a file allocates more than the
+file's size, and an .rrd is decoded only after rerun's CLI has read it in a process of its own (rerun's
+decoder aborts its process on some damaged bytes).
 """
 
 import json
 import math
-import shutil
-import subprocess
-import sys
 import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -23,6 +24,7 @@ import numpy as np
 
 from tether_viz.physics.frames import Earth
 from tether_viz.record import channels as C
+from tether_viz.record import integrity
 from tether_viz.record.columns import stack
 from tether_viz.run.result import Event, Result, Sample, build_result
 
@@ -31,7 +33,7 @@ RRD_MAGIC = b"RRF2"
 
 
 class RecordingError(Exception):
-    """A recording that cannot be read: missing, foreign, truncated, or from an unknown version."""
+    """A recording that cannot be read: missing, foreign, truncated, damaged, or from an unknown version."""
 
     def __init__(self, path, message: str, incomplete: bool = False):
         super().__init__(f"{path}: {message}")
@@ -56,11 +58,19 @@ class Recording:
     topics: dict = field(default_factory=dict)
     complete: bool = True
     salvaged: bool = False
+    damage: str = ""  # what a salvaged read dropped and why, a sentence naming the file; "" if nothing
+
+
+class DamagedRecordingWarning(UserWarning):
+    """A recording read with ``salvage=True`` that was damaged: the message says what was dropped."""
 
 
 def load(path: str | Path, salvage: bool = False) -> Result:
-    """Read an .mcap or .rrd recording back into a Result."""
-    return load_recording(path, salvage=salvage).result
+    """Read an .mcap or .rrd recording back into a Result; a salvaged one warns what was dropped."""
+    rec = load_recording(path, salvage=salvage)
+    if rec.damage:
+        warnings.warn(rec.damage, DamagedRecordingWarning, stacklevel=2)
+    return rec.result
 
 
 def load_recording(path: str | Path, salvage: bool = False) -> Recording:
@@ -94,12 +104,12 @@ def _check_metadata(path, meta: dict | None, fmt: str):
     if not meta or meta.get("format") != C.FORMAT:
         raise RecordingError(
             path,
-            f"is a {fmt} file but not a tether_viz recording (no '{C.METADATA_NAME}' metadata "
-            f"with format '{C.FORMAT}')",
+            f"is a {fmt} file but not a tether_viz recording, or one cut short before its metadata (no "
+            f"'{C.METADATA_NAME}' metadata with format '{C.FORMAT}')",
         )
     try:
         version = int(meta.get("format_version", ""))
-    except ValueError:
+    except (TypeError, ValueError):
         version = None
     if version is None or version > C.FORMAT_VERSION or version < 1:
         raise RecordingError(
@@ -116,7 +126,7 @@ def _scenario(path, meta: dict):
     try:
         doc = json.loads(meta.get("scenario_values_json") or "{}")
         return from_dict(doc, source=meta.get("scenario_source", str(path)), text=meta.get("scenario_text", ""))
-    except (ScenarioError, ValueError) as err:
+    except (ScenarioError, ValueError, TypeError, AttributeError, KeyError) as err:
         raise RecordingError(path, f"its stored scenario cannot be rebuilt ({err})") from None
 
 
@@ -162,58 +172,37 @@ def _sample_from_record(d: dict) -> Sample:
 
 # --- MCAP -------------------------------------------------------------------------------------------------
 def _mcap_records(path: Path, salvage: bool):
-    """(metadata records, [(topic, log_time, obj)], salvaged) read from the file."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-    from mcap.records import Message, Metadata
+    """(metadata records, [(topic, log_time, data)] in log-time order, damage) of the file: damage is "" for a
+    file read to its end, else a sentence saying where it stopped (``salvage``; otherwise a RecordingError)."""
+    from mcap.records import Channel, Message, Metadata
 
-    metas, messages = {}, []
-    if not salvage:
-        try:
-            with open(path, "rb") as f:
-                reader = make_reader(f)
-                for m in reader.iter_metadata():
-                    metas[m.name] = dict(m.metadata)
-                channels = reader.get_summary().channels if reader.get_summary() else {}
-                for _schema, channel, msg in reader.iter_messages():
-                    messages.append((channel.topic, msg.log_time, msg.data))
-            return metas, messages, False
-        except (McapError, EOFError, ValueError, OSError, Exception) as err:  # broken footer or summary
-            if isinstance(err, RecordingError):
-                raise
-            raise RecordingError(
-                path,
-                f"is truncated or was not finalised ({type(err).__name__}: {err}); "
-                "it may come from a killed run: read its intact prefix with "
-                "tether_viz.record.readback.load(path, salvage=True) or rewrite it with "
-                "tether_viz.record.readback.salvage(path, out)",
-                incomplete=True,
-            ) from None
-    channels = {}
-    for rec in _stream_records(path):
-        from mcap.records import Channel
-
+    records, size, stop = integrity.mcap_scan(path)
+    channels, metas, messages, last = {}, {}, [], -1
+    for rec in records:
         if isinstance(rec, Channel):
             channels[rec.id] = rec.topic
         elif isinstance(rec, Message) and rec.channel_id in channels:
-            messages.append((channels[rec.channel_id], rec.log_time, rec.data))
+            topic = channels[rec.channel_id]
+            if topic == C.SAMPLE and rec.log_time < last:  # samples are written in time order: a repeated range
+                stop = (None, f"a sample at {rec.log_time * 1e-9:.3f} s follows one at {last * 1e-9:.3f} s")
+                break
+            last = rec.log_time if topic == C.SAMPLE else last
+            messages.append((topic, rec.log_time, rec.data))
         elif isinstance(rec, Metadata):
             metas[rec.name] = dict(rec.metadata)
-    messages.sort(key=lambda m: m[1])
-    return metas, messages, True
-
-
-def _stream_records(path: Path):
-    """Every intact record of an MCAP file up to the first broken one (chunks are opened)."""
-    from mcap.exceptions import McapError
-    from mcap.stream_reader import StreamReader
-
-    with open(path, "rb") as f:
-        try:
-            for rec in StreamReader(f, skip_magic=False).records:
-                yield rec
-        except (McapError, EOFError, ValueError, KeyError, Exception):  # the broken tail
-            return
+    messages.sort(key=lambda m: m[1])  # stable: ties stay in file order, as mcap's indexed reader gives them
+    if stop is None:
+        return metas, messages, ""
+    where = f" at byte {stop[0]:,} of {size:,}" if stop[0] is not None else ""
+    if not salvage:
+        raise RecordingError(
+            path,
+            f"is truncated or damaged{where} ({stop[1]}); if it comes from a killed run, read the part before "
+            "with --salvage (tether-viz check, view, export), tether_viz.record.readback.load(path, salvage=True), "
+            "or rewrite it with tether_viz.record.readback.salvage(path, out)",
+            incomplete=True,
+        )
+    return metas, messages, f"unreadable{where} ({stop[1]})" if stop[1] != integrity.DATA_ALTERED else stop[1]
 
 
 def salvage(path, out=None) -> int:
@@ -226,11 +215,10 @@ def salvage(path, out=None) -> int:
     kind = _sniff(path)
     out = Path(out) if out else path.with_name(path.stem + ".salvaged" + path.suffix)
     if kind == "rrd":
-        exe = shutil.which("rerun")
-        cmd = [exe] if exe else [sys.executable, "-m", "rerun"]
-        proc = subprocess.run(
-            cmd + ["rrd", "merge", "--continue-on-error", "-o", str(out), str(path)], capture_output=True, text=True
-        )
+        try:
+            proc = integrity.rerun_cli(path, "rrd", "merge", "--continue-on-error", "-o", str(out), str(path))
+        except integrity.CliError as err:
+            raise RecordingError(path, str(err)) from None
         if proc.returncode != 0 or not out.exists():
             raise RecordingError(path, f"rerun rrd merge could not recover it: {proc.stderr.strip()[-300:]}")
         return -1
@@ -239,10 +227,10 @@ def salvage(path, out=None) -> int:
 
     n = 0
     with open(out, "wb") as f:
-        w = Writer(f, chunk_size=C.MCAP_CHUNK_SIZE, compression=CompressionType.ZSTD)
+        w = Writer(f, chunk_size=C.MCAP_CHUNK_SIZE, compression=CompressionType.ZSTD, enable_data_crcs=True)
         w.start(profile="", library="tether_viz salvage")
         schemas, chans = {}, {}
-        for rec in _stream_records(path):
+        for rec in integrity.mcap_scan(path)[0]:
             if isinstance(rec, Schema):
                 schemas[rec.id] = w.register_schema(rec.name, rec.encoding, rec.data) if rec.id else 0
             elif isinstance(rec, Channel):
@@ -259,7 +247,7 @@ def salvage(path, out=None) -> int:
 
 
 def _load_mcap(path: Path, salvage_: bool) -> Recording:
-    metas, messages, salvaged = _mcap_records(path, salvage_)
+    metas, messages, damage = _mcap_records(path, salvage_)
     meta = metas.get(C.METADATA_NAME)
     _check_metadata(path, meta, "MCAP")
     scenario = _scenario(path, meta)
@@ -278,19 +266,35 @@ def _load_mcap(path: Path, salvage_: bool) -> Recording:
                 summary = dec.decode(data)
             elif topic == C.PROFILE and profile_depth is None:
                 profile_depth = dec.decode(data)["depth_mm"]
-    except (msgspec.DecodeError, KeyError, TypeError) as err:
+        depth = metas.get(C.METADATA_NAME + ".result", {}).get("depth_m_json")
+        depth = json.loads(depth) if depth else [x * 1e-3 for x in (profile_depth or [])]
+    except (msgspec.DecodeError, ValueError, KeyError, TypeError, AttributeError) as err:
         raise RecordingError(path, f"holds a malformed message ({err})") from None
-    depth = metas.get(C.METADATA_NAME + ".result", {}).get("depth_m_json")
-    depth = json.loads(depth) if depth else [x * 1e-3 for x in (profile_depth or [])]
-    result = build_result(scenario, samples, events, summary or {}, depth, _ensemble(summary))
+    return _recording(path, "mcap", scenario, meta, (samples, events, summary, depth), damage, summary is not None)
+
+
+def _recording(path, fmt: str, scenario, meta: dict, parts: tuple, damage: str, whole: bool) -> Recording:
+    """The Recording of what was read: ``parts`` (samples, events, summary, depth); ``damage`` where reading
+    stopped ("" if nowhere), made a sentence saying what was kept; ``whole``: no sample is missing."""
+    samples, events, summary, depth = parts
+    try:
+        result = build_result(scenario, samples, events, summary or {}, depth, _ensemble(summary))
+        topics = _topics(samples, scenario)
+    except (ValueError, IndexError, KeyError, TypeError, AttributeError) as err:
+        raise RecordingError(path, f"holds samples that do not fit together ({err})") from None
+    if damage:
+        kept = f"{len(samples)} sample{'s' * (len(samples) != 1)} kept"
+        kept += f", the last at t = {samples[-1].t:.1f} s" if samples else ""
+        damage = f"{path}: {damage}: {kept}; " + ("none is missing" if whole else "the rest is dropped")
     return Recording(
         str(path),
-        "mcap",
+        fmt,
         result,
         dict(meta),
-        _topics(samples, scenario),
+        topics,
         complete=summary is not None,
-        salvaged=salvaged,
+        salvaged=bool(damage),
+        damage=damage,
     )
 
 
@@ -314,35 +318,87 @@ def _arrays(fields_: dict) -> dict:
 
 
 # --- Rerun ------------------------------------------------------------------------------------------------
+def _rrd_store(path: Path, salvage_: bool):
+    """(rerun's chunk store of the file, "" or where reading it stopped): a file rerun's decoder crashes on is
+    cut before the message it crashes on; one it cannot read is rewritten by ``rerun rrd merge
+    --continue-on-error`` (``salvage_``; otherwise both are a RecordingError)."""
+    import tempfile
+
+    import rerun as rr
+
+    def read(src):
+        with warnings.catch_warnings():  # "no footer": a killed run; stream() reads it all the same
+            warnings.simplefilter("ignore")
+            return rr.chunk.RrdReader(str(src)).stream().collect()
+
+    try:
+        crash = integrity.rrd_crash(path)
+    except integrity.CliError as err:
+        raise RecordingError(path, str(err)) from None
+    if crash and not salvage_:
+        raise RecordingError(path, f"is damaged: rerun's decoder fails on it ({crash}); {_RRD_HINT}", incomplete=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        src, damage = path, ""
+        if crash:
+            try:
+                src, kept, total = integrity.rrd_decodable(path, Path(tmp))
+            except integrity.CliError as err:
+                raise RecordingError(path, str(err)) from None
+            damage = f"rerun's decoder fails on its message {kept + 1} of {total} ({crash})"
+        try:
+            return read(src), damage
+        except Exception as err:  # rerun's reader raises its own errors on damaged bytes
+            if not salvage_:
+                raise RecordingError(path, f"is truncated or damaged ({err}); {_RRD_HINT}", incomplete=True) from None
+            damage = damage or f"unreadable ({str(err)[:200]})"
+        fixed = Path(tmp) / "fixed.rrd"
+        salvage(src, fixed)
+        try:
+            return read(fixed), damage
+        except Exception as err:
+            raise RecordingError(path, f"could not be salvaged ({err})") from None
+
+
+_RRD_HINT = (
+    "read the part before the damage with --salvage (tether-viz check, view, export) or "
+    "tether_viz.record.readback.load(path, salvage=True), or rewrite it with "
+    "tether_viz.record.readback.salvage(path, out) (rerun rrd merge --continue-on-error)"
+)
+
+
 def _load_rrd(path: Path, salvage_: bool) -> Recording:
     import rerun as rr
 
     if not rr.__version__.startswith(C.RERUN_SDK_PIN + "."):
         raise RecordingError(path, f"needs rerun-sdk {C.RERUN_SDK_PIN}.* to read .rrd files, found {rr.__version__}")
-    salvaged = False
+    store, damage = _rrd_store(path, salvage_)
     try:
-        with warnings.catch_warnings():  # "no footer": a killed run; stream() reads it all the same
-            warnings.simplefilter("ignore")
-            store = rr.chunk.RrdReader(str(path)).stream().collect()
-    except Exception as err:
-        if not salvage_:
-            raise RecordingError(
-                path,
-                f"is truncated or damaged ({err}); recover its intact prefix with "
-                "tether_viz.record.readback.salvage(path, out) (rerun rrd merge --continue-on-error) "
-                "or load(path, salvage=True)",
-                incomplete=True,
-            ) from None
-        import tempfile
+        static, temporal = _rrd_columns(store)
+    except (ValueError, KeyError, TypeError, IndexError) as err:
+        raise RecordingError(path, f"holds a malformed chunk ({err})") from None
+    meta = {k: (v[0] if isinstance(v, list) and len(v) == 1 else v) for k, v in static.get(C.E_META, {}).items()}
+    _check_metadata(path, meta, "Rerun .rrd")
+    meta.setdefault("scenario_text", "")
+    scenario = _scenario(path, meta)
+    try:
+        samples, gap = _rrd_samples(static, temporal)
+        events = _rrd_events(store)
+        sj = static.get(C.E_SUMMARY, {}).get("summary_json")
+        sj = sj[0] if isinstance(sj, list) else sj
+        summary = json.loads(sj) if sj else None
+        depth = static.get(C.E_META + "/depth_m", {}).get("Scalars:scalars", [])
+    except (ValueError, KeyError, TypeError, IndexError, AttributeError) as err:
+        raise RecordingError(path, f"holds malformed data ({err})") from None
+    if gap and not salvage_:
+        raise RecordingError(path, f"is damaged: {gap}; {_RRD_HINT}", incomplete=True)
+    damage = "; ".join(x for x in (damage, gap) if x)
+    parts = (samples, events, summary, depth)
+    return _recording(path, "rrd", scenario, meta, parts, damage, summary is not None and not gap)
 
-        with tempfile.TemporaryDirectory() as tmp:
-            fixed = Path(tmp) / "fixed.rrd"
-            salvage(path, fixed)
-            try:
-                store = rr.chunk.RrdReader(str(fixed)).stream().collect()
-            except Exception as err2:
-                raise RecordingError(path, f"could not be salvaged ({err2})") from None
-        salvaged = True
+
+def _rrd_columns(store) -> tuple:
+    """({entity: {column: last value}} of the static /data, /meta and /summary chunks, {entity: [(steps,
+    {column: values})]} of the temporal ones)."""
     static, temporal = {}, {}
     for chunk in store.stream():
         ent = str(chunk.entity_path)
@@ -365,52 +421,59 @@ def _load_rrd(path: Path, salvage_: bool) -> Recording:
                     },
                 )
             )
-    meta = {k: (v[0] if isinstance(v, list) and len(v) == 1 else v) for k, v in static.get(C.E_META, {}).items()}
-    _check_metadata(path, meta, "Rerun .rrd")
-    meta.setdefault("scenario_text", "")
-    scenario = _scenario(path, meta)
-    data = {}
-    for ent, parts in temporal.items():
-        keys, vals = [], []
-        for k, cols in parts:
-            col = (
-                next(iter(cols.values())) if len(cols) == 1 else cols.get("Scalars:scalars") or cols.get("TextLog:text")
-            )
-            keys.extend(k)
-            vals.extend(col)
-        order = np.argsort(np.asarray(keys, dtype=float), kind="stable")
-        data[ent] = [vals[i] for i in order]
-    # a salvaged prefix may hold more rows of some entities than of others: keep the rows all of them have
-    n = min((len(v) for k, v in data.items() if k.startswith(C.E_DATA + "/")), default=0)
-    samples = []
+    return static, temporal
+
+
+def _rrd_samples(static: dict, temporal: dict) -> tuple:
+    """(the Samples of the /data columns, "" or why the columns hold more than them). A sample is a step that
+    every field has: the steps 0, 1, ... up to the first one a field lacks (a run killed mid-batch writes some
+    fields' rows and not others'); a field lacking a step it has later ones of, fields of unequal lengths in
+    a finished run, or a malformed row, is damage."""
     sj = static.get(C.E_DATA, {}).get("shapes_json")
-    shapes = json.loads(sj[0] if isinstance(sj, list) else sj) if sj else {}
-    for i in range(n):
-        kw = {}
-        for f in fields(Sample):
-            if f.name == "phase":
-                kw["phase"] = C.PHASES[int(data[f"{C.E_DATA}/phase"][i][0])]
-                continue
-            col = data.get(f"{C.E_DATA}/{f.name}")
-            if col is None:  # a field this recording predates
-                kw[f.name] = np.array([]) if f.name in _ARRAY_FIELDS else math.nan
-                continue
-            v = np.array([math.nan if x is None else x for x in col[i]], float)
-            shape = shapes.get(f.name, [-1] if f.name in _ARRAY_FIELDS else [])
-            kw[f.name] = float(v[0]) if not shape else v.reshape([-1] + list(shape[1:]) if len(shape) > 1 else [-1])
-            if f.name in _BOOL_FIELDS:
-                kw[f.name] = kw[f.name].astype(bool)
-        samples.append(Sample(**kw))
-    events = _rrd_events(store)
-    summ = static.get(C.E_SUMMARY, {})
-    sj = summ.get("summary_json")
-    sj = sj[0] if isinstance(sj, list) else sj
-    summary = json.loads(sj) if sj else None
-    depth = static.get(C.E_META + "/depth_m", {}).get("Scalars:scalars", [])
-    result = build_result(scenario, samples, events, summary or {}, depth, _ensemble(summary))
-    return Recording(
-        str(path), "rrd", result, meta, _topics(samples, scenario), complete=summary is not None, salvaged=salvaged
-    )
+    if not sj:  # written with the first batch: a run killed in it has no samples
+        return [], ""
+    shapes = json.loads(sj[0] if isinstance(sj, list) else sj)
+    rows = {}  # field -> {step: row}; a field neither logged nor in the shapes is one this recording predates
+    for f in fields(Sample):
+        if f"{C.E_DATA}/{f.name}" in temporal or f.name in shapes or f.name == "phase":
+            rows[f.name] = {}
+            for steps, cols in temporal.get(f"{C.E_DATA}/{f.name}", []):
+                col = next(iter(cols.values())) if len(cols) == 1 else cols.get("Scalars:scalars")
+                for k, v in zip(steps, col):
+                    rows[f.name].setdefault(k, v)
+    runs = {name: next(i for i in range(len(r) + 1) if i not in r) for name, r in rows.items()}
+    gap = next((f"its /data/{k} lacks step {runs[k]} but holds later ones" for k in rows if len(rows[k]) > runs[k]), "")
+    if not gap and static.get(C.E_SUMMARY) and len(set(runs.values())) > 1:  # a finished run logs every field
+        short = min(runs, key=runs.get)
+        gap = f"its /data/{short} holds {runs[short]} steps, other fields {max(runs.values())}"
+    samples = []
+    for i in range(min(runs.values())):
+        try:
+            samples.append(_rrd_sample({name: r[i] for name, r in rows.items()}, shapes))
+        except (ValueError, TypeError, IndexError) as err:
+            return samples, f"its sample {i} is malformed ({err})"
+    return samples, gap
+
+
+def _rrd_sample(row: dict, shapes: dict) -> Sample:
+    """The Sample of one step's /data rows (each a list of values; None for NaN)."""
+    kw = {}
+    for f in fields(Sample):
+        col = row.get(f.name)
+        if col is None:  # a field this recording predates
+            kw[f.name] = np.array([]) if f.name in _ARRAY_FIELDS else math.nan
+            continue
+        v = np.array([math.nan if x is None else x for x in col], float)
+        shape = shapes.get(f.name, [-1] if f.name in _ARRAY_FIELDS else [])
+        if f.name == "phase" or not shape:
+            if v.shape != (1,) or f.name == "phase" and v[0] not in (0.0, 1.0):
+                raise ValueError(f"{f.name} is {col!r}")
+            kw[f.name] = C.PHASES[int(v[0])] if f.name == "phase" else float(v[0])
+            continue
+        kw[f.name] = v.reshape([-1] + list(shape[1:]) if len(shape) > 1 else [-1])
+        if f.name in _BOOL_FIELDS:
+            kw[f.name] = kw[f.name].astype(bool)
+    return Sample(**kw)
 
 
 def _rrd_events(store) -> list:

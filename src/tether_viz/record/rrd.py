@@ -3,7 +3,9 @@
 Samples are buffered and sent with the columnar ``send_columns`` every ``flush_every`` samples and at
 the end (about 80x cheaper than per-step ``log``), then flushed to disk, so the file grows as the run
 goes and a killed run loses at most the unflushed batch. ``write(columns)`` takes samples already
-stacked into columns (``record.columns``), as ``record.process.RecorderProcess`` hands them over.
+stacked into columns (``record.columns``), as ``record.process.RecorderProcess`` hands them over. The file
+sink writes through ``record.rrd_file``, so that a write the disk refuses is an OSError naming the file, raised
+at the next flush, and the file holds what came before it.
 
 Scene: kilometres in the inertial frame, origin at the Earth's centre (float32 in km is good to
 ~0.5 m at Earth's radius, and the viewer's camera and point radii behave). The Earth is a true-scale
@@ -49,6 +51,7 @@ from tether_viz.record.columns import Buffer, length
 from tether_viz.record.live import RERUN_SPAWN_PORT, say
 from tether_viz.record.rrd_blueprint import SERIES_RGB, SERIES_WIDTH, blueprint
 from tether_viz.record.rrd_figures import heatmap_figure, local_frames, tether_scale_figure
+from tether_viz.record.rrd_file import RrdFile
 from tether_viz.run.result import SERIES
 
 if not rr.__version__.startswith(C.RERUN_SDK_PIN + "."):  # pragma: no cover
@@ -183,6 +186,7 @@ class RerunRecorder:
         self.flush_every = max(1, int(flush_every))
         self.recording_id = recording_id
         self.rec = None
+        self.file = None  # the RrdFile the FileSink writes through
         self.buffer = Buffer()
         self.n_sent = 0
         self.events = []
@@ -355,14 +359,18 @@ class RerunRecorder:
             finally:
                 self.rec.disconnect()  # a live viewer not there: up to 5 s of rerun-sdk's last attempt
                 self.rec = None
+                if self.file is not None:
+                    file, self.file = self.file, None
+                    file.close()  # raises the error of a write the file refused
 
     # ----------------------------------------------------------------------------------------------------
     def _open(self, rec, default_blueprint):
         """Attach the sinks: the file, and the live viewers (spawned first, if asked)."""
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.file = RrdFile(self.path)
         if not self.live:
-            rec.save(str(self.path), default_blueprint=default_blueprint)
+            rec.save(self.file.sink_path, default_blueprint=default_blueprint)
             return
         urls = list(self.connect)
         if self.spawn:
@@ -374,7 +382,7 @@ class RerunRecorder:
             )
             urls.append(f"rerun+http://127.0.0.1:{RERUN_SPAWN_PORT}/proxy")
         urls = list(dict.fromkeys(urls))  # set_sinks refuses two sinks to one URL
-        sinks = [rr.FileSink(str(self.path))] if self.path is not None else []
+        sinks = [rr.FileSink(self.file.sink_path)] if self.file is not None else []
         rec.set_sinks(*sinks, *(rr.GrpcSink(url) for url in urls))
         # sent after the sinks are set: set_sinks(default_blueprint=...) with a gRPC sink waits for this blueprint to
         # reach a viewer, forever if none is there (rerun-sdk 0.41)
@@ -390,18 +398,21 @@ class RerunRecorder:
         )
 
     def _flush(self):
-        """Flush to the file (all of it) and to the live viewers (waiting at most LIVE_FLUSH_TIMEOUT_S)."""
+        """Flush to the file (all of it; an OSError if it refused a write) and to the live viewers (waiting at most
+        LIVE_FLUSH_TIMEOUT_S)."""
         if not self.live:
             self.rec.flush()
-            return
-        try:
-            self.rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S)
-            self.stalled = False
-        except RuntimeError as err:  # a viewer not there or not keeping up: it gets what it can, the file all
-            self.stalled = True
-            if not self.warned:
-                say(f"warning: a Rerun viewer does not take the stream ({err}); the run and the file go on")
-                self.warned = True
+        else:
+            try:
+                self.rec.flush(timeout_sec=LIVE_FLUSH_TIMEOUT_S)
+                self.stalled = False
+            except RuntimeError as err:  # a viewer not there or not keeping up: it gets what it can, the file all
+                self.stalled = True
+                if not self.warned:
+                    say(f"warning: a Rerun viewer does not take the stream ({err}); the run and the file go on")
+                    self.warned = True
+        if self.file is not None:
+            self.file.drain()
 
     def _send(self):
         c = self.buffer.take()

@@ -7,7 +7,9 @@ the key, the value and what is allowed.
 """
 
 import math
+import re
 import tomllib
+import dataclasses
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -28,6 +30,7 @@ from tether_viz.scenario.keys import (
     check_budget,
     read_table,
 )
+from tether_viz.scenario.text import text_problem
 
 
 @dataclass(frozen=True)
@@ -185,6 +188,7 @@ class Scenario:
             if table not in SCHEMA or key not in SCHEMA[table]:
                 raise ScenarioError(self.source, dotted, f"unknown key; known keys: {', '.join(all_keys())}")
             (doc.setdefault(table, {}) if table else doc)[key] = value
+        doc.setdefault("name", self.name)  # the copy keeps the name, not one made from the source below
         return from_dict(doc, source=f"{self.source} with {changes}", text=self.text)
 
 
@@ -212,12 +216,18 @@ def _read_material(path: str, tether: dict) -> Material:
             raise ScenarioError(
                 path, f"tether.{missing[0]}", f'missing; material = "custom" needs {", ".join(MATERIAL_KEYS)}'
             )
-        base = {}
-    else:
-        base = {k: getattr(MATERIALS[name], k) for k in MATERIAL_KEYS}
     if "strength_retention" in given:
         given["strength_retention"] = _read_retention(path, given["strength_retention"])
-    return Material(name=name, **{**base, **given})
+    material = Material(name=name, **given) if name == "custom" else dataclasses.replace(MATERIALS[name], **given)
+    start = tether["initial_temperature_K"]
+    if start >= material.max_temperature_K:
+        raise ScenarioError(
+            path,
+            "tether.initial_temperature_K",
+            f"{start!r} K is at or above the fibre's limit, {material.max_temperature_K:g} K (max_temperature_K of "
+            f"{name!r}): the line would start destroyed",
+        )
+    return material  # what the file does not set, the fibre's own
 
 
 def _read_retention(path: str, value: list) -> tuple[tuple[float, float], ...]:
@@ -253,7 +263,10 @@ def _read_layers(path: str, value: Any) -> tuple[Layer, ...]:
 
 def _check_cut(path, teth: dict, run: dict, start: float) -> None:
     """[tether] cut_altitude_km, if given, lies between the end altitude and where the capsule starts (m), on a
-    tethered capsule."""
+    tethered capsule; a taper needs links too."""
+    taper = teth["capsule_end_diameter_mm"]
+    if taper is not DERIVED and teth["links"] == 0:
+        raise ScenarioError(path, "tether.capsule_end_diameter_mm", f"{taper!r} needs a tether: [tether] links is 0")
     cut = teth["cut_altitude_km"]
     if cut is DERIVED:
         return
@@ -298,6 +311,9 @@ def from_dict(doc: Any, source: str = "<scenario>", text: str = "") -> Scenario:
     t = {name: read_table(path, name, doc.get(name, {}), SCHEMA[name]) for name in tables}
 
     name = top["name"] if top["name"] is not DERIVED else Path(source).stem
+    problem = text_problem(name) if top["name"] is DERIVED else ""
+    if problem:
+        raise ScenarioError(path, "name", f"missing, and the file's stem {name!r} {problem}; give a name")
     earth_radius = t["earth"]["radius_km"] * 1e3
     cap, teth, rel, run = t["capsule"], t["tether"], t["release"], t["run"]
     nose = cap["nose_radius_m"] if cap["nose_radius_m"] is not DERIVED else cap["diameter_m"] / 2.0
@@ -450,5 +466,27 @@ def load_scenario(path: str | Path) -> Scenario:
     try:
         doc = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, ValueError) as err:  # ValueError: e.g. an integer too long to parse
-        raise ScenarioError(str(path), "", f"is not valid TOML ({err})") from None
+        raise ScenarioError(str(path), toml_key(text, err), f"is not valid TOML ({err})") from None
     return from_dict(doc, source=str(path), text=text)
+
+
+_TOML_AT = re.compile(r"\(at line (\d+), column (\d+)\)")
+_TOML_KEY = re.compile(r"\s*([A-Za-z0-9_-]+(?:\s*\.\s*[A-Za-z0-9_-]+)*)\s*=")
+_TOML_TABLE = re.compile(r"\s*\[\[?\s*([A-Za-z0-9_.-]+)\s*\]")
+
+
+def toml_key(text: str, err: Exception) -> str:
+    """The dotted key (its table's name first) of the line ``tomllib``'s error ``err`` points into, if the error
+    is in the value of a ``key = value`` line (a character TOML does not allow there, such as NUL); else ""."""
+    at = _TOML_AT.search(str(err))
+    lines = text.split("\n")  # tomllib counts lines by "\n" only
+    if not at or not 0 < int(at[1]) <= len(lines):
+        return ""
+    line = lines[int(at[1]) - 1]
+    key = _TOML_KEY.match(line)
+    if not key or key.end() >= int(at[2]):
+        return ""
+    tables = (_TOML_TABLE.match(above) for above in reversed(lines[: int(at[1]) - 1]))
+    table = next((m[1] for m in tables if m), "")
+    dotted = re.sub(r"\s+", "", key[1])
+    return f"{table}.{dotted}" if table else dotted

@@ -15,6 +15,7 @@ from tether_viz.physics.conduction import TABLE1_EMISSIVITY, TABLE1_INITIAL_TEMP
 from tether_viz.physics.elastic import DAMPING_RATIO
 from tether_viz.physics.frames import SHAPES
 from tether_viz.physics.materials import MATERIALS
+from tether_viz.scenario.text import MAX_NAME_CHARS, MAX_TEXT_CHARS, text_problem
 
 MATERIAL_KEYS = (
     "density_kg_m3",
@@ -37,6 +38,8 @@ MAX_HEAT_SHIELD_NODES = 5_000
 """Most nodes of the heat-shield conduction grid (Table 1 has 125); each costs work at every conduction step."""
 MAX_LAYERS = 100
 """Most heat-shield layers."""
+SHOWN_CHARS = 60
+"""Most characters of a refused string an error message quotes (the rest is counted)."""
 
 
 class ScenarioError(ValueError):
@@ -59,6 +62,7 @@ class Key:
     high: float | None = None
     low_open: bool = False  # True: value must be > low (not >=)
     choices: tuple = ()
+    multiline: bool = False  # a free string (no choices) of several lines (``text``'s rules), not one
 
 
 REQUIRED = object()
@@ -67,7 +71,7 @@ DERIVED = object()  # default computed from other keys
 SCHEMA: dict[str, dict[str, Key]] = {
     "": {
         "name": Key(str, DERIVED, "short name of the case (default: the file's stem)"),
-        "description": Key(str, "", "free text"),
+        "description": Key(str, "", "free text", multiline=True),
         "epoch": Key(str, "2030-01-01T00:00:00Z", "UTC instant of t = 0 (ISO 8601), used for recordings' timestamps"),
     },
     "earth": {
@@ -341,11 +345,13 @@ def reference_table() -> str:
 
 def materials_table() -> str:
     """The tether materials and their values (docs/materials.md gives the sources), as a Markdown table."""
-    lines = ["| material | " + " | ".join(MATERIAL_KEYS) + " |", "|---" * (len(MATERIAL_KEYS) + 1) + "|"]
+    head = ["material", *MATERIAL_KEYS, "burns in air from (K)"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
     for name, m in MATERIALS.items():
         retention = "`" + " ".join(f"[{t:g}, {f:g}]" for t, f in m.strength_retention) + "`"
         cells = [retention if k == "strength_retention" else f"{getattr(m, k):g}" for k in MATERIAL_KEYS]
-        lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
+        burns = "—" if m.oxidation_onset_K == math.inf else f"{m.oxidation_onset_K:g}"
+        lines.append(f"| `{name}` | " + " | ".join([*cells, burns]) + " |")
     return "\n".join(lines)
 
 
@@ -358,6 +364,12 @@ def describe(spec: Key) -> str:
     if spec.high is not None:
         parts.append(f"<= {spec.high:g}")
     kind = {int: "a whole number", float: "a number", str: "a string", list: "a list"}.get(spec.kind, "a value")
+    if spec.kind is str:
+        kind += (
+            f", at most {MAX_TEXT_CHARS:,} characters (newlines and tabs allowed)"
+            if spec.multiline
+            else f", one line, at most {MAX_NAME_CHARS} characters"
+        )
     text = kind + (" " + " and ".join(parts) if parts else "")
     if spec.choices:
         text = " or ".join(f'"{x}"' for x in spec.choices) + " or " + text
@@ -370,6 +382,8 @@ def check_value(path: str, dotted: str, value: Any, spec: Key) -> Any:
     def fail(why: str = ""):
         if isinstance(value, int) and value.bit_length() > 64:
             shown = f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+        elif isinstance(value, str) and len(value) > SHOWN_CHARS:
+            shown = f"{value[:SHOWN_CHARS]!r}… ({len(value):,} characters)"
         else:
             shown = repr(value)
         raise ScenarioError(
@@ -382,6 +396,10 @@ def check_value(path: str, dotted: str, value: Any, spec: Key) -> Any:
     if str in kinds and isinstance(value, str):
         if spec.choices and value not in spec.choices:
             fail()
+        limit = MAX_TEXT_CHARS if spec.multiline else MAX_NAME_CHARS
+        problem = "" if spec.choices else text_problem(value, spec.multiline, limit)
+        if problem:
+            raise ScenarioError(path, dotted, f"{problem}; must be {describe(spec)}")
         return value
     if float in kinds and isinstance(value, (int, float)):
         try:

@@ -34,8 +34,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tether_viz.run.result import Summary
-from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario
+from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario, toml_key
 from tether_viz.scenario.keys import all_keys
+from tether_viz.scenario.text import MAX_NAME_CHARS, file_stem, label_problem
 from tether_viz.studies.batch import (
     Job,
     Outcome,
@@ -45,7 +46,7 @@ from tether_viz.studies.batch import (
     run_jobs,
     untethered_twin,
 )
-from tether_viz.studies.tables import write_csv
+from tether_viz.studies.tables import replacing, write_csv
 
 DESIGN_KEYS = {"name", "description", "base", "trials", "seed", "sampler", "population", "fixed", "variables"}
 DESIGN_KEYS |= {"objectives", "constraints"}
@@ -74,6 +75,9 @@ OUTPUTS = (
 )
 """The columns of every trial's row after its variables, objectives and constraints."""
 JOURNAL, META = "study.journal", "design.json"
+FRONT_SUFFIX_CHARS = 24
+"""Characters a design's name leaves for ``_trialN``, which names the front's scenarios (trial numbers to 18
+digits): with it they are names a scenario allows."""
 REENTERED = ("end altitude", "ground")
 """The stop reasons of a run that came down: a design and its twin are compared only then."""
 
@@ -171,14 +175,20 @@ def load_design(path: str | Path) -> Design:
     """Read and validate a design file; the base scenario at the variables' ends is validated before anything runs."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        doc = tomllib.loads(text)
     except FileNotFoundError:
         raise DesignError(f"{path}: no such design file") from None
     except tomllib.TOMLDecodeError as err:
-        raise DesignError(f"{path}: is not valid TOML ({err})") from None
+        where = toml_key(text, err)
+        raise DesignError(f"{path}: {where + ': ' if where else ''}is not valid TOML ({err})") from None
     unknown = sorted(set(doc) - DESIGN_KEYS)
     if unknown:
         _fail(path, unknown[0], f"unknown key; allowed: {', '.join(sorted(DESIGN_KEYS))}")
+    name, description = doc.get("name", path.stem), doc.get("description", "")
+    bad = label_problem(name, description, MAX_NAME_CHARS - FRONT_SUFFIX_CHARS)
+    if bad:
+        _fail(path, *bad)
     if not isinstance(doc.get("base"), str):
         _fail(path, "base", "missing; must name the base scenario file (relative to this file)")
     try:
@@ -217,8 +227,8 @@ def load_design(path: str | Path) -> Design:
     constraints = tuple(_constraint(path, k, v, metrics) for k, v in doc.get("constraints", {}).items())
     twin_keys = tuple(v.key for v in variables if not v.key.startswith(TETHER_ONLY) or v.key == "tether.length_km")
     design = Design(
-        doc.get("name", path.stem),
-        doc.get("description", ""),
+        name,
+        description,
         base,
         trials,
         seed,
@@ -352,7 +362,8 @@ def _study(design: Design, out_dir: Path, resume: bool):
                 raise DesignError(
                     f"{out_dir}: cannot resume: the design's {k} differs from the one that wrote this folder"
                 )
-    meta_path.write_text(json.dumps(meta, indent=1), encoding="utf-8")
+    with replacing(meta_path) as f:  # whole or not at all: a resume reads it
+        f.write(json.dumps(meta, indent=1).encode("utf-8"))
     if design.sampler == "nsga2":
         sampler = optuna.samplers.NSGAIISampler(population_size=design.population, seed=design.seed)
     else:
@@ -546,7 +557,7 @@ def write_outputs(design: Design, study, out_dir: Path, figures: bool = True) ->
         doc["description"] = f"design search {design.name}, trial {r['trial']}: " + ", ".join(
             f"{m} = {r[m]:.4g}" for m, _ in design.objectives
         )
-        (front_dir / f"{doc['name']}.toml").write_text(tomli_w.dumps(doc), encoding="utf-8")
+        (front_dir / f"{file_stem(doc['name'])}.toml").write_text(tomli_w.dumps(doc), encoding="utf-8")
     if figures:
         from tether_viz.studies import design_plots, plots
 

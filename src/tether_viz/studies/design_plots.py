@@ -1,7 +1,7 @@
 """The design search's figure: every trial in the plane of its first two objectives, coloured by material, the
 designs that keep a tether on at peak heating filled, the feasible non-dominated front joined."""
 
-from tether_viz.graphics.labels import label, quantity
+from tether_viz.graphics.labels import label, plain, quantity
 from tether_viz.studies.plots import pyplot
 
 MARKERS = "osD^vP*Xh<>"
@@ -72,6 +72,6 @@ def front_figure(design, rows: list, front: list):
         ax.set_xscale("log")
     if ax.get_legend_handles_labels()[0]:  # no finished trial: an empty plane, no legend
         ax.legend(fontsize=8, loc="best")
-    ax.set_title(f"{design.name}: {len(ok)} trials ({design.sampler})")
+    ax.set_title(f"{plain(design.name)}: {len(ok)} trials ({design.sampler})")
     fig.tight_layout()
     return fig

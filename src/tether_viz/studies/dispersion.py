@@ -41,8 +41,9 @@ from tether_viz.studies import dispersion_plots
 from tether_viz.studies import plots
 from tether_viz.studies import tables
 from tether_viz.studies.batch import Job, Outcome, dotted_keys, run_job, run_jobs, untethered_twin
-from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario
+from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario, toml_key
 from tether_viz.scenario.keys import SCHEMA, all_keys
+from tether_viz.scenario.text import label_problem
 from tether_viz.studies.stats import sensitivity, statistics_table
 
 DISPERSION_KEYS = {"base", "name", "description", "samples", "seed", "twins", "inputs"}
@@ -237,16 +238,22 @@ def load_dispersion(path: str | Path) -> Dispersion:
     """Read and validate a dispersion file (the base scenario and every input's distribution)."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        doc = tomllib.loads(text)
     except FileNotFoundError:
         raise DispersionError(f"{path}: no such dispersion file") from None
     except tomllib.TOMLDecodeError as err:
-        raise DispersionError(f"{path}: is not valid TOML ({err})") from None
+        where = toml_key(text, err)
+        raise DispersionError(f"{path}: {where + ': ' if where else ''}is not valid TOML ({err})") from None
     unknown = set(doc) - DISPERSION_KEYS
     if unknown:
         raise DispersionError(
             f"{path}: {sorted(unknown)[0]}: unknown key; allowed: {', '.join(sorted(DISPERSION_KEYS))}"
         )
+    name, description = doc.get("name", path.stem), doc.get("description", "")
+    bad = label_problem(name, description)
+    if bad:
+        raise DispersionError(f"{path}: {bad[0]}: {bad[1]}")
     if not isinstance(doc.get("base"), str):
         raise DispersionError(f"{path}: base: missing; must name the base scenario file (relative to this file)")
     base = load_scenario(path.parent / doc["base"])
@@ -267,9 +274,7 @@ def load_dispersion(path: str | Path) -> Dispersion:
             '"atmosphere.density_scale" = { distribution = "normal", mean = 1.0, std = 0.1 }'
         )
     inputs = tuple(parse_input(str(path), k, v) for k, v in specs.items())
-    return Dispersion(
-        doc.get("name", path.stem), doc.get("description", ""), base, samples, seed, twins, inputs, str(path)
-    )
+    return Dispersion(name, description, base, samples, seed, twins, inputs, str(path))
 
 
 # ------------------------------------------------------------------------------------------ samples
@@ -363,7 +368,8 @@ def run_dispersion(
     _check_resume(out_dir, resume, meta)
     if not resume or not log_path.exists():
         log_path.unlink(missing_ok=True)
-    meta_path.write_text(json.dumps(meta, indent=1, default=str), encoding="utf-8")
+    with tables.replacing(meta_path) as f:  # whole or not at all: a resume reads it
+        f.write(json.dumps(meta, indent=1, default=str).encode("utf-8"))
     done = tables.read_log(log_path, columns)
     todo = [k for k in range(disp.samples) if k not in done]
     values = dict(zip(todo, sample_values(disp.inputs, disp.seed, disp.samples, todo)))

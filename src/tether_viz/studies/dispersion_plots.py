@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from tether_viz.graphics import globe
-from tether_viz.graphics.labels import label, latitude_text, longitude_text, quantity, scaled
+from tether_viz.graphics.labels import label, latitude_text, longitude_text, plain, quantity, scaled
 from tether_viz.studies.plots import pyplot, longitude_axis
 from tether_viz.studies.stats import circular_mean_deg, is_longitude, sigma_ellipse, unwrap_deg
 
@@ -34,7 +34,7 @@ def figure_set(name: str, rows, sensitivity, inputs, outputs, twins: bool) -> di
     ok = [r for r in rows if r.get("status") == "ok"]
     populations = POPULATIONS if twins else POPULATIONS[:1]
     fig = histogram_figure(ok, outputs, populations)
-    fig.suptitle(f"{name}: {len(ok)} of {len(rows)} samples ok")
+    fig.suptitle(f"{plain(name)}: {len(ok)} of {len(rows)} samples ok")
     fig.tight_layout()
     return {
         "histograms.png": fig,

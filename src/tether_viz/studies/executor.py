@@ -7,26 +7,41 @@ caller can write results incrementally. Backends:
 - local (default): a ``ProcessPoolExecutor`` with ``workers`` processes (default: all cores);
   ``workers=1`` runs the tasks one after the other in this process (no pickling, easy to debug);
 - Dask: ``scheduler="tcp://HOST:PORT"`` (or a ``dask.distributed.Client``) submits the tasks to
-  that cluster with ``client.map`` and collects them with ``as_completed``. Dask is imported only
+  that cluster with ``client.map`` and collects them as they finish. Dask is imported only
   then (``pip install "tether_viz[dask]"``). ``fn`` must be importable on the workers (a module-level
-  function of an installed package) and the tasks picklable.
+  function of an installed package) and the tasks picklable. A scheduler that goes away mid-run is a
+  ``SchedulerLost``: at once when its connection closes (killed, or its host gone: distributed closes a
+  connection that is silent for 30 s), and when it stops answering (it is asked every ``SCHEDULER_CHECK_S``
+  that no task finishes, and given ``SCHEDULER_REPLY_S`` to answer), so a run never waits for it forever.
 
 An exception raised by ``fn`` (or a Ctrl+C here) cancels the tasks not yet started and propagates;
 results already handed to ``on_result`` stay handed.
 """
 
+import contextlib
 import gc
+import logging
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import CancelledError, ProcessPoolExecutor, as_completed
 
 
 CONNECT_TIMEOUT = "10s"
 """How long to try reaching a Dask scheduler before giving up."""
+SCHEDULER_CHECK_S = 5.0
+"""While no task finishes, how often the Dask scheduler is asked whether it still answers (s): the interval of
+distributed's own client heartbeat (``distributed.client.heartbeat``, 5 s)."""
+SCHEDULER_REPLY_S = 30.0
+"""How long the Dask scheduler may take to answer before it counts as gone (s): distributed's own limit for an
+unresponsive connection (``distributed.comm.timeouts.tcp``, 30 s)."""
 
 
 class ExecutorError(RuntimeError):
     """The executor could not be set up (e.g. Dask missing or the scheduler unreachable)."""
+
+
+class SchedulerLost(ExecutorError):
+    """The Dask scheduler went away mid-run: its connection closed, or it stopped answering."""
 
 
 def default_workers() -> int:
@@ -109,22 +124,63 @@ def cluster_threads(scheduler) -> int:
 
 
 def _run_dask(fn, tasks, scheduler, done):
-    from dask.distributed import as_completed as dask_completed
+    from dask.distributed import wait
 
     client, owned = dask_client(scheduler)
-    futures = []
+    address, futures, finished = client.scheduler.address, [], 0
+    # once its connection is lost the client logs each attempt to reconnect with a traceback: SchedulerLost says it
+    reconnecting = logging.getLogger("distributed.client")
+
+    def running(record) -> bool:
+        return client.status == "running"
+
+    reconnecting.addFilter(running)
     try:
         # pure=False: every task runs (two equal tasks are still two samples), keys never collide
         futures = client.map(fn, *zip(*tasks), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
-        for fut in dask_completed(futures):
-            done(index[fut.key], fut.result())
-    except BaseException:
-        try:
-            client.cancel(futures)
-        except Exception:
-            pass
+        pending = futures
+        while pending:
+            results = []
+            try:
+                try:
+                    ready, pending = wait(pending, timeout=SCHEDULER_CHECK_S, return_when="FIRST_COMPLETED")
+                except TimeoutError:  # nothing finished meanwhile: is the scheduler still there?
+                    if client.status == "running":  # else the next wait raises CancelledError
+                        _answers(client, address)
+                    continue
+                ready = sorted(ready, key=lambda f: index[f.key])
+                for fut in ready:
+                    if fut.status == "error":  # the task's own error: raised below, as it is
+                        break
+                    results.append(fut.result())  # fetched through the scheduler
+            except (CancelledError, OSError) as err:  # the connection closed (the client cancels every task) or broke
+                if isinstance(err, CancelledError) and client.status == "running":
+                    raise  # cancelled for another reason
+                raise SchedulerLost(
+                    f"lost the connection to the Dask scheduler at {address} after {finished} of {len(tasks)} tasks"
+                ) from None
+            for fut, result in zip(ready, results):
+                done(index[fut.key], result)
+                finished += 1
+            if len(results) < len(ready):
+                ready[len(results)].result()
+    except BaseException as err:
+        if not isinstance(err, SchedulerLost):  # a lost scheduler holds nothing to cancel, and would not answer
+            with contextlib.suppress(Exception):
+                client.cancel(futures)
         raise
     finally:
         if owned:
             client.close()
+        reconnecting.removeFilter(running)
+
+
+def _answers(client, address):
+    """Raise SchedulerLost unless the scheduler at ``address`` answers within SCHEDULER_REPLY_S."""
+    try:
+        client.sync(client.scheduler.identity, callback_timeout=SCHEDULER_REPLY_S)
+    except OSError:  # no reply in time (TimeoutError), or no connection
+        raise SchedulerLost(
+            f"the Dask scheduler at {address} stopped answering: no reply in {SCHEDULER_REPLY_S:g} s"
+        ) from None

@@ -33,11 +33,18 @@ DPI = 110
 
 
 def save(figures: dict, out_dir: Path):
-    """Write figures {file name: Figure} into out_dir (PNG, DPI) and close them."""
+    """Write figures {file name: Figure} into out_dir (PNG, DPI) and close them. A figure that cannot be written
+    (a full disk) is removed and raised as an OSError naming it."""
     plt = pyplot()
     for name, fig in figures.items():
-        fig.savefig(Path(out_dir) / name, dpi=DPI)
-        plt.close(fig)
+        path = Path(out_dir) / name
+        try:
+            fig.savefig(path, dpi=DPI)
+        except OSError as err:
+            path.unlink(missing_ok=True)
+            raise OSError(err.errno, err.strerror, str(path)) from None
+        finally:
+            plt.close(fig)
 
 
 def _varying(swept: list, rows) -> list:

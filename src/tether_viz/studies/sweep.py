@@ -22,12 +22,21 @@ K members of itself and of each twin (``simulation.simulate``'s ``member``; memb
 paired with member j of its twins); its row gives each result column's mean over the members and its sample
 standard deviation in ``<column>_std``, with ``ensemble_members`` (``ensemble_row``). The equivalents and the
 figures' curves are member 0's.
+
+Each case is appended to ``DIR/cases.jsonl`` (its row and its figures' curves, one JSON line) as its last run
+arrives; ``--resume`` reads it back and runs only the cases not yet there (a study stopped by a full disk, a lost
+Dask scheduler or Ctrl+C), and a run without it starts afresh. ``DIR/study.json`` holds what a resumed study must
+share with the one that wrote the folder.
 """
 
 import itertools
+import json
 import tomllib
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from tether_viz.studies import plots
 from tether_viz.studies.batch import (
@@ -39,12 +48,18 @@ from tether_viz.studies.batch import (
     unbreakable_twin,
     untethered_twin,
 )
-from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario
+from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario, toml_key
 from tether_viz.scenario.keys import all_keys
+from tether_viz.scenario.text import label_problem
 from tether_viz.studies.stats import ensemble_row
-from tether_viz.studies.tables import write_csv
+from tether_viz.studies.tables import LineLog, replacing, whole_lines, write_csv
 
 STUDY_KEYS = {"base", "name", "description", "equivalents", "unbreakable", "sweep"}
+CASE_LOG, META = "cases.jsonl", "study.json"
+
+
+class StudyError(ValueError):
+    """An output folder that another study wrote, resumed."""
 
 
 @dataclass(frozen=True)
@@ -65,14 +80,19 @@ def load_study(path: str | Path) -> Study:
     """Read and validate a study file; every case's scenario is validated before anything runs."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        doc = tomllib.loads(text)
     except FileNotFoundError:
         raise ScenarioError(str(path), "", "no such study file") from None
     except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(str(path), "", f"is not valid TOML ({err})") from None
+        raise ScenarioError(str(path), toml_key(text, err), f"is not valid TOML ({err})") from None
     unknown = set(doc) - STUDY_KEYS
     if unknown:
         raise ScenarioError(str(path), sorted(unknown)[0], f"unknown key; allowed: {', '.join(sorted(STUDY_KEYS))}")
+    name, description = doc.get("name", path.stem), doc.get("description", "")
+    bad = label_problem(name, description)
+    if bad:
+        raise ScenarioError(str(path), *bad)
     if not isinstance(doc.get("base"), str):
         raise ScenarioError(str(path), "base", "missing; must name the base scenario file (relative to the study)")
     base = load_scenario(path.parent / doc["base"])
@@ -100,8 +120,8 @@ def load_study(path: str | Path) -> Study:
         scenario = base.with_values(values)
         cases.append((values, scenario))
     return Study(
-        doc.get("name", path.stem),
-        doc.get("description", ""),
+        name,
+        description,
         base,
         sweep,
         doc.get("equivalents", True),
@@ -146,30 +166,80 @@ def jobs_of(study: Study) -> list[Job]:
 
 
 def run_study(
-    study: Study, out_dir: str | Path, workers: int | None = None, progress: bool = True, scheduler=None
+    study: Study,
+    out_dir: str | Path,
+    workers: int | None = None,
+    progress: bool = True,
+    scheduler=None,
+    resume: bool = False,
 ) -> list[dict]:
-    """Run every case and its twins in parallel (local processes, or the Dask cluster at ``scheduler``);
-    write table.csv and the figures to out_dir; return the rows. Raises ExecutorError if the executor
-    cannot be set up."""
+    """Run every case and its twins in parallel (local processes, or the Dask cluster at ``scheduler``), appending
+    each finished case to out_dir/cases.jsonl (``resume``: only the cases not yet there run); write table.csv and
+    the figures to out_dir; return the rows. Raises StudyError for a folder another study wrote, ExecutorError if
+    the executor cannot be set up."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    done = {
-        (o.index, o.role, o.member): o
-        for o in run_jobs(jobs_of(study), workers=workers, scheduler=scheduler, progress=progress, desc=study.name)
-    }
-    rows, curves = [], []
-    for i, (values, scenario) in enumerate(study.cases):
-        members = []
-        for j in range(scenario.ensemble):
-            a, b = done[(i, "tethered", j)], done[(i, "untethered", j)]
-            # an unbreakable case is its own unbreakable twin; the bare capsule has none
-            u = done.get((i, "unbreakable", j), a if scenario.links else None) if study.unbreakable else None
-            members.append(case_row(values, scenario, a, b, u, study.unbreakable))
-        rows.append(members[0] if len(members) == 1 else ensemble_row(members, fixed=CASE_COLUMNS + tuple(values)))
-        curves.append((done[(i, "tethered", 0)].curves, done[(i, "untethered", 0)].curves))
+    log_path = out_dir / CASE_LOG
+    finished = _finished_cases(study, out_dir) if resume else {}  # case -> (row, curves)
+    if not resume:
+        log_path.unlink(missing_ok=True)
+    with replacing(out_dir / META) as f:
+        f.write(json.dumps(_fingerprint(study), indent=1, default=str).encode("utf-8"))
+    jobs = [job for job in jobs_of(study) if job.index not in finished]
+    runs = Counter(job.index for job in jobs)
+    arrived = {}  # case -> {(role, member): Outcome} until all its runs are in
+    with LineLog(log_path) as log:
+
+        def on_outcome(o: Outcome):
+            arrived.setdefault(o.index, {})[(o.role, o.member)] = o
+            if len(arrived[o.index]) == runs[o.index]:
+                row, curves = finished[o.index] = _case(study, o.index, arrived.pop(o.index))
+                line = {"case": o.index, "row": row, "curves": curves}
+                log.write(json.dumps(line, default=lambda v: v.tolist()) + "\n")  # numpy values as numbers
+
+        run_jobs(jobs, workers=workers, scheduler=scheduler, progress=progress, on_outcome=on_outcome, desc=study.name)
+    rows = [finished[i][0] for i in range(len(study.cases))]
     write_csv(rows, list(dict.fromkeys(k for row in rows for k in row)), out_dir / "table.csv")
-    plots.save(figures_of(study, rows, curves), out_dir)
+    plots.save(figures_of(study, rows, [finished[i][1] for i in range(len(study.cases))]), out_dir)
     return rows
+
+
+def _case(study: Study, i: int, got: dict) -> tuple:
+    """Case i's row and its figures' curves (tethered, untethered) from its runs' Outcomes {(role, member): ...}."""
+    values, scenario = study.cases[i]
+    members = []
+    for j in range(scenario.ensemble):
+        a, b = got[("tethered", j)], got[("untethered", j)]
+        # an unbreakable case is its own unbreakable twin; the bare capsule has none
+        u = got.get(("unbreakable", j), a if scenario.links else None) if study.unbreakable else None
+        members.append(case_row(values, scenario, a, b, u, study.unbreakable))
+    row = members[0] if len(members) == 1 else ensemble_row(members, fixed=CASE_COLUMNS + tuple(values))
+    return row, (got[("tethered", 0)].curves, got[("untethered", 0)].curves)
+
+
+def _fingerprint(study: Study) -> dict:
+    """What a resumed study must share with the one that wrote the folder."""
+    return {
+        "base": study.base.document(),
+        "sweep": study.sweep,
+        "equivalents": study.equivalents,
+        "unbreakable": study.unbreakable,
+    }
+
+
+def _finished_cases(study: Study, out_dir: Path) -> dict:
+    """The cases in out_dir/cases.jsonl, {case: (row, curves)}, once study.json shows that this study wrote it."""
+    if (out_dir / META).exists():
+        old = json.loads((out_dir / META).read_text(encoding="utf-8"))
+        for key, value in json.loads(json.dumps(_fingerprint(study), default=str)).items():
+            if old.get(key) != value:
+                raise StudyError(f"{out_dir}: cannot resume: the study's {key} differs from the one that wrote it")
+    finished = {}
+    for line in whole_lines(out_dir / CASE_LOG):
+        item = json.loads(line)
+        curves = tuple(None if c is None else {k: np.asarray(v) for k, v in c.items()} for c in item["curves"])
+        finished[item["case"]] = (item["row"], curves)
+    return finished
 
 
 def figures_of(study: Study, rows: list[dict], curves: list) -> dict:

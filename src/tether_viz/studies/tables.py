@@ -1,12 +1,17 @@
 """Tables of rows (dicts) as files: CSV, a CSV log written row by row that a resumed run reads back, Parquet.
 
-A missing value (None, or NaN) is an empty cell. The log (``RowLog``) appends and flushes each row as it
-arrives, so a killed run keeps every finished row; ``read_log`` reads them back keyed by their id column,
-dropping a last line cut short.
+A missing value (None, or NaN) is an empty cell. The log (``RowLog``, over ``LineLog``) appends each row whole as
+it arrives, so a killed run keeps every finished row, and a write that fails (a full disk) is cut off again, so it
+leaves no part of a row; ``read_log`` reads the rows back keyed by their id column, dropping a last line cut short
+(a kill mid-write). A whole file (a table, a folder's description) is written ``replacing`` the old one only once
+it is complete. A failed write raises an OSError that names the file.
 """
 
+import contextlib
 import csv
+import io
 import math
+import os
 from pathlib import Path
 
 
@@ -21,30 +26,57 @@ def cell(value):
     return value
 
 
-def write_csv(rows: list[dict], columns, path):
-    """Write rows as CSV with these columns (a row's missing keys are empty cells)."""
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=list(columns))
+@contextlib.contextmanager
+def replacing(path):
+    """A binary file to write in place of ``path``: a temporary file beside it, renamed over ``path`` when the
+    block ends, so that ``path`` is the old file or the whole new one, never a part. An OSError names ``path``."""
+    path = Path(path)
+    partial = path.with_name(f".{path.name}.partial")
+    try:
+        with open(partial, "wb") as f:
+            yield f
+        os.replace(partial, path)
+    except OSError as err:
+        raise OSError(err.errno, err.strerror, str(path)) from None
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def csv_text(rows: list[dict], columns, header: bool = True) -> str:
+    """Rows as CSV text with these columns (a row's missing keys are empty cells), after the header line unless
+    ``header`` is False."""
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=list(columns), extrasaction="ignore")
+    if header:
         w.writeheader()
-        for row in rows:
-            w.writerow({k: cell(row.get(k)) for k in columns})
+    for row in rows:
+        w.writerow({k: cell(row.get(k)) for k in columns})
+    return text.getvalue()
 
 
-class RowLog:
-    """A CSV file of finished rows, each appended and flushed as it arrives (the header once, when new)."""
+def write_csv(rows: list[dict], columns, path):
+    """Write rows as CSV with these columns (a row's missing keys are empty cells), replacing ``path`` whole."""
+    with replacing(path) as f:
+        f.write(csv_text(rows, columns).encode("utf-8"))
 
-    def __init__(self, path, columns):
-        self.path, self.columns = Path(path), list(columns)
-        new = not self.path.exists() or self.path.stat().st_size == 0
-        self.f = open(self.path, "a", newline="", encoding="utf-8")
-        self.w = csv.DictWriter(self.f, fieldnames=self.columns, extrasaction="ignore")
-        if new:
-            self.w.writeheader()
-            self.f.flush()
 
-    def append(self, row: dict):
-        self.w.writerow({k: cell(row.get(k)) for k in self.columns})
-        self.f.flush()
+class LineLog:
+    """A file of lines, each appended whole or not at all: a write that fails (a full disk, a file-size limit) is
+    cut off again and raised as an OSError naming the file."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self.f = open(self.path, "ab", buffering=0)  # each line reaches the OS as it is written
+
+    def write(self, line: str):
+        data, end = memoryview(line.encode("utf-8")), os.fstat(self.f.fileno()).st_size
+        try:
+            while data:  # an unbuffered write may write less than it is given (the last bytes that fit)
+                data = data[self.f.write(data) :]
+        except OSError as err:
+            with contextlib.suppress(OSError):  # if even this fails, read_log drops the cut line
+                self.f.truncate(end)
+            raise OSError(err.errno, err.strerror, str(self.path)) from None
 
     def close(self):
         self.f.close()
@@ -56,17 +88,38 @@ class RowLog:
         self.close()
 
 
-def read_log(path, columns=None, key: str = "sample") -> dict:
-    """The rows of a log: {int(row[key]): row of strings}. A last line cut short (a run killed while
-    writing it) is dropped from the file; a header unlike ``columns`` is a TableError."""
+class RowLog(LineLog):
+    """A CSV file of finished rows, each appended whole as it arrives (the header once, when new)."""
+
+    def __init__(self, path, columns):
+        new = not Path(path).exists() or Path(path).stat().st_size == 0
+        super().__init__(path)
+        self.columns = list(columns)
+        if new:
+            self.write(csv_text([], self.columns))
+
+    def append(self, row: dict):
+        self.write(csv_text([row], self.columns, header=False))
+
+
+def whole_lines(path) -> list[str]:
+    """The lines of a log (none if there is no file). A last line cut short (a run killed while writing it) is cut
+    off the file, so that the next line written starts a line of its own; the finished lines stay as they are."""
     path = Path(path)
     if not path.exists():
-        return {}
+        return []
     raw = path.read_bytes()
     if raw and not raw.endswith(b"\n"):
         raw = raw[: raw.rfind(b"\n") + 1]
-        path.write_bytes(raw)
-    rows = list(csv.reader(raw.decode("utf-8").splitlines()))
+        os.truncate(path, len(raw))
+    return raw.decode("utf-8").splitlines()
+
+
+def read_log(path, columns=None, key: str = "sample") -> dict:
+    """The rows of a log: {int(row[key]): row of strings}. A last line cut short (a run killed while
+    writing it) is dropped from the file (``whole_lines``); a header unlike ``columns`` is a TableError."""
+    path = Path(path)
+    rows = list(csv.reader(whole_lines(path)))
     if not rows:
         return {}
     header = rows[0]
@@ -119,4 +172,5 @@ def write_parquet(rows: list[dict], columns, path, text=(), integer=("sample",))
             data[k] = pa.array(vals, pa.float64())
         else:
             data[k] = pa.array([None if v is None else str(v) for v in vals], pa.string())
-    pq.write_table(pa.table(data), path)
+    with replacing(path) as f:
+        pq.write_table(pa.table(data), f)
