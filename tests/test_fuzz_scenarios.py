@@ -116,61 +116,66 @@ def _between(low: float, high: float, log: bool = False):
     return st.one_of(st.sampled_from([low, high]), inner)
 
 
-def _value(typical: tuple[float, float], allowed: tuple[float, float], log: bool = False):
-    """A mission's value (near the paper's case, three draws in four: most runs reach the air) or any in the allowed
-    range."""
-    mission = st.floats(*typical)
-    return st.one_of(mission, mission, mission, _between(*allowed, log=log))
-
-
 @st.composite
 def runnable_documents(draw):
-    """Documents over the keys' allowed ranges, the run's cost kept bounded (few links, a capped time)."""
+    """Documents over the keys' allowed ranges, the run's cost kept bounded (few links, a capped time).
+
+    A third are missions (every number near the paper's case: most reach the air), a third missions with one key
+    anywhere in its allowed range, a third with every key anywhere (most stay in orbit or are refused)."""
+    mode = draw(st.sampled_from(["mission", "one key wild", "wild"]))
+    wild_key = draw(st.integers(0, 19))
+    count = iter(range(20))
+
+    def value(typical: tuple[float, float], allowed: tuple[float, float], log: bool = False) -> float:
+        wild = mode == "wild" or mode == "one key wild" and next(count) == wild_key
+        return draw(_between(*allowed, log=log) if wild else st.floats(*typical))
+
     tether = {
-        "length_km": draw(_value((20.0, 60.0), (0.5, 60.0), log=True)),
-        "diameter_mm": draw(_value((0.5, 5.0), (0.05, 100.0), log=True)),
+        "length_km": value((20.0, 60.0), (0.5, 60.0), log=True),
+        "diameter_mm": value((0.5, 5.0), (0.05, 100.0), log=True),
         "links": draw(st.integers(0, 8)),
         "drag_points_per_link": draw(st.integers(1, 3)),
         "material": draw(st.sampled_from(SCHEMA["tether"]["material"].choices[:-1])),
         "failure": draw(st.sampled_from(["none", "break"])),
-        "skin_friction": draw(_between(0.0, 1.0)),
-        "accommodation": draw(_between(0.0, 1.0)),
-        "initial_temperature_K": draw(_value((150.0, 400.0), (1.0, 5000.0), log=True)),
+        "skin_friction": value((0.0, 0.05), (0.0, 1.0)),
+        "accommodation": value((0.5, 1.0), (0.0, 1.0)),
+        "initial_temperature_K": value((150.0, 400.0), (1.0, 5000.0), log=True),
     }
     if draw(st.booleans()):
-        tether["capsule_end_diameter_mm"] = draw(_value((0.5, 5.0), (0.05, 100.0), log=True))
+        tether["capsule_end_diameter_mm"] = value((0.5, 5.0), (0.05, 100.0), log=True)
     doc = {
         "name": draw(st.text(st.characters(exclude_categories=("Cc", "Cs")), min_size=1, max_size=12)),
         "tether": tether,
         "capsule": {
-            "mass_kg": draw(_value((1000.0, 10000.0), (1.0, 1e5), log=True)),
-            "diameter_m": draw(_value((1.0, 4.0), (0.1, 100.0), log=True)),
-            "drag_scale": draw(_value((0.5, 2.0), (0.01, 10.0), log=True)),
+            "mass_kg": value((1000.0, 10000.0), (1.0, 1e5), log=True),
+            "diameter_m": value((1.0, 4.0), (0.1, 100.0), log=True),
+            "drag_scale": value((0.5, 2.0), (0.01, 10.0), log=True),
         },
-        "station": {"mass_kg": draw(_value((5000.0, 50000.0), (1.0, 1e6), log=True))},
-        "orbit": {"altitude_km": draw(_value((190.0, 230.0), (120.0, 2000.0)))},
+        "station": {"mass_kg": value((5000.0, 50000.0), (1.0, 1e6), log=True)},
+        "orbit": {"altitude_km": value((190.0, 230.0), (120.0, 2000.0))},
         "earth": {
             "shape": draw(st.sampled_from(["sphere", "wgs84"])),
-            "rotation_rad_s": draw(_value((7e-5, 7.5e-5), (-0.01, 0.01))),
+            "rotation_rad_s": value((7e-5, 7.5e-5), (-0.01, 0.01)),
         },
         "release": {
-            "swing_start_deg": draw(_value((40.0, 60.0), (1.0, 90.0))),
-            "cut_angle_deg": draw(_value((-5.0, 5.0), (-45.0, 45.0))),
+            "swing_start_deg": value((40.0, 60.0), (1.0, 90.0)),
+            "cut_angle_deg": value((-5.0, 5.0), (-45.0, 45.0)),
         },
         "atmosphere": {
             "model": draw(st.sampled_from(["us1976", "none", "us1976", "nrlmsis2.1"])),
-            "density_scale": draw(_value((0.5, 2.0), (0.01, 100.0), log=True)),
+            "density_scale": value((0.5, 2.0), (0.01, 100.0), log=True),
         },
         "run": {
-            "end_altitude_km": draw(_value((20.0, 60.0), (0.0, 100.0))),
-            "max_time_s": draw(_value((6000.0, 10000.0), (1.0, 10000.0))),
-            "output_step_s": draw(_between(0.5, 1000.0, log=True)),
-            "rtol": draw(_between(1e-10, 1e-3, log=True)),
+            "end_altitude_km": value((20.0, 60.0), (0.0, 100.0)),
+            "max_time_s": value((6000.0, 10000.0), (1.0, 10000.0)),
+            "output_step_s": value((1.0, 10.0), (0.5, 1000.0), log=True),
+            "rtol": value((1e-9, 1e-6), (1e-10, 1e-3), log=True),
             "method": draw(st.sampled_from(["RK45", "DOP853", "LSODA"])),
         },
     }
     if draw(st.booleans()):
-        doc["tether"]["cut_altitude_km"] = draw(_value((60.0, 150.0), (0.0, 300.0)))
+        doc["tether"]["cut_altitude_km"] = value((60.0, 150.0), (0.0, 300.0))
+    event(mode)
     return doc
 
 
