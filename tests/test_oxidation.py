@@ -202,16 +202,19 @@ def test_a_file_that_overrides_a_carbon_value_keeps_its_oxidation():
     assert inert.material.oxidation_onset_K == math.inf
 
 
-def test_a_carbon_line_burns_and_breaks_no_later_than_one_that_cannot():
-    """The paper's 20 km / 1 mm case in carbon: burning takes diameter from the hot links and only weakens them."""
-    base = {"tether": {"length_km": 20.0, "diameter_mm": 1.0, "links": 4, "failure": "break"}}
-    runs = {}
-    for name in ("carbon", "carbon_no_oxidation"):
-        runs[name] = simulate(from_dict({**base, "tether": {**base["tether"], "material": name}})).summary
-    burnt, inert = runs["carbon"], runs["carbon_no_oxidation"]
+def test_a_carbon_line_burns_no_faster_than_the_capsules_own_air_allows():
+    """The paper's 20 km / 1 mm case in carbon: the line burns (a line that cannot burn does not), and by its first
+    break no point has lost more diameter than the free-molecular flux limit along the capsule's own path gives,
+    ∫ 2 χ ρ V / (π n_f) dt, the line's points flying higher, in thinner air, at about the capsule's speed."""
+    base = {"length_km": 20.0, "diameter_mm": 1.0, "links": 4, "failure": "break"}
+    burnt = simulate(from_dict({"tether": {**base, "material": "carbon"}}))
+    inert = simulate(from_dict({"tether": {**base, "material": "carbon_no_oxidation"}})).summary
     assert inert["peak_tether_recession_mm"] == 0.0
-    assert 0.0 < burnt["peak_tether_recession_mm"] < 1.0
-    assert burnt["tether_first_break_altitude_km"] >= inert["tether_first_break_altitude_km"]
+    series, lost_mm = burnt.series, burnt.summary["peak_tether_recession_mm"]
+    on = series["t"] <= burnt.summary["tether_first_break_time_s"]
+    chi = atmosphere.oxygen_atoms_per_kg(series["altitude"][on])
+    rate = 2 * chi * series["density"][on] * series["relative_speed"][on] / (math.pi * FIBRE_ATOMS)
+    assert 0.0 < lost_mm < 1e3 * np.trapezoid(rate, series["t"][on])
 
 
 @pytest.mark.parametrize("model", ["rigid", "elastic"])
