@@ -19,7 +19,7 @@ def pct(a, q):
 
 def main():
     from tether_viz.view import build_frames
-    from tether_viz.view.viser_app import serve
+    from tether_viz.view.viser_app import ClientView, serve
 
     if len(sys.argv) > 1:
         from tether_viz.record.readback import load
@@ -37,21 +37,25 @@ def main():
     fr = build_frames(result)
     t_build = time.perf_counter() - t0
     print(f"recording: {what}; {fr.n} frames, {fr.nodes_rel.shape[1]} nodes; precompute {t_build * 1e3:.0f} ms")
+    rng = np.random.default_rng(0)
     app = serve(fr, host="127.0.0.1", port=0)
     try:
-        rng = np.random.default_rng(0)
-        app.latencies.clear()
+        view = ClientView(app, app.server)  # one view without a browser: the server side alone
         for i in rng.integers(0, fr.n, 300):
-            app.set_frame(int(i))
-        lat = app.latencies
-        print(
-            f"server side, set_frame over 300 random jumps: median {pct(lat, 50):.2f} ms, p95 {pct(lat, 95):.2f} ms, "
-            f"max {pct(lat, 100):.2f} ms"
-        )
-        chromium = shutil.which("chromium")
-        if chromium is None:
-            print("end to end: skipped (no chromium)")
-            return
+            view.set_frame(int(i))
+        lat = list(view.latencies)[-300:]
+    finally:
+        app.stop()
+    print(
+        f"server side, set_frame over 300 random jumps: median {pct(lat, 50):.2f} ms, p95 {pct(lat, 95):.2f} ms, "
+        f"max {pct(lat, 100):.2f} ms"
+    )
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        print("end to end: skipped (no chromium)")
+        return
+    app = serve(fr, host="127.0.0.1", port=0)  # a fresh server: the browser's own view is its only one
+    try:
         from playwright.sync_api import sync_playwright
 
         with sync_playwright() as p:

@@ -37,11 +37,11 @@ def frames():
 
 @pytest.mark.parametrize("scale", [1.0, 20.0])
 def test_readout_rows_are_the_live_viewers(frames, scale):
-    from tether_viz.view.viser_app import ViewerApp
+    from tether_viz.view.viser_app import ClientView
 
     live = SimpleNamespace(fr=frames, nodes=SimpleNamespace(scale=scale))
     for i in (0, frames.event_index("release"), frames.n - 1):
-        md = ViewerApp._readout_md(live, i)  # the live panel's markdown table
+        md = ClientView._readout_md(live, i)  # the live panel's markdown table
         rows = [tuple(c.strip() for c in line.strip("|").split("|")) for line in md.splitlines()[2:]]
         assert readout_table(frames.state(i), scale) == rows
 

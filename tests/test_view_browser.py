@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from browser_support import ARTIFACTS
+from browser_support import ARTIFACTS, only_view
 
 from tether_viz.view.panel import sig
 
@@ -113,7 +113,8 @@ def test_live_viewer(browser, result):
         page.get_by_text("Connected").wait_for(timeout=30000)
         r0 = _wait_readout(page, lambda r: r["t"] == 0.0)
         assert r0["t"] == 0.0 and r0["phase"] == "swing"
-        earth0 = np.array(app.nodes.earth.position)
+        view = only_view(app)  # the page's own scene, GUI and time
+        earth0 = np.array(view.nodes.earth.position)
 
         # 1. move the time slider: click at the middle of its track
         track = page.locator(".mantine-Slider-root").first
@@ -122,21 +123,21 @@ def test_live_viewer(browser, result):
         r1 = _wait_readout(page, lambda r: r["t"] > 0)
         t_mid = 0.5 * fr.t[-1]
         assert abs(r1["t"] - t_mid) < 0.15 * fr.t[-1], (r1, t_mid)
-        i1 = app.frame
+        i1 = view.frame
         assert abs(fr.t[i1] - r1["t"]) < 5.1 and r1["phase"] == fr.phase[i1]
         assert abs(r1["altitude"] / (fr.altitude[i1] / 1e3) - 1) < 0.005  # 3 significant digits
         # the scene moved: the Earth's node is at -origin (floating origin), the tether follows the nodes
-        np.testing.assert_allclose(app.nodes.earth.position, -fr.origin_km[i1], rtol=0, atol=1e-6)
-        assert np.linalg.norm(np.array(app.nodes.earth.position) - earth0) > 100.0
-        np.testing.assert_allclose(app.nodes.tether.points[:, 0] + fr.origin_km[i1], fr.nodes_km[i1, :-1], atol=1e-3)
+        np.testing.assert_allclose(view.nodes.earth.position, -fr.origin_km[i1], rtol=0, atol=1e-6)
+        assert np.linalg.norm(np.array(view.nodes.earth.position) - earth0) > 100.0
+        np.testing.assert_allclose(view.nodes.tether.points[:, 0] + fr.origin_km[i1], fr.nodes_km[i1, :-1], atol=1e-3)
 
         # 2. a phase button: Release
         page.get_by_role("button", name="Release").click(force=True)
         i_rel = fr.event_index("release")
         r2 = _wait_readout(page, lambda r: abs(r["t"] - fr.t[i_rel]) < 0.06)
         assert abs(r2["t"] - result.event_time("release")) < 0.06 and r2["phase"] == "reentry"
-        assert app.frame == i_rel
-        np.testing.assert_allclose(app.nodes.station.position, fr.station_rel[i_rel], atol=1e-6)
+        assert view.frame == i_rel
+        np.testing.assert_allclose(view.nodes.station.position, fr.station_rel[i_rel], atol=1e-6)
         page.screenshot(path=str(ARTIFACTS / "viewer_release.png"))
 
         # 3. play: time advances, the button turns into Pause; pause again
@@ -144,10 +145,10 @@ def test_live_viewer(browser, result):
         page.get_by_role("button", name="Pause").wait_for(timeout=10000)
         r3 = _wait_readout(page, lambda r: r["t"] > r2["t"] + 20)
         assert r3["t"] > r2["t"] + 20, (r2, r3)
-        assert app.frame > i_rel
+        assert view.frame > i_rel
         page.get_by_role("button", name="Pause").click(force=True)
         page.get_by_role("button", name="Play").wait_for(timeout=10000)
-        assert not app.playing
+        assert not view.playing
 
         # 4. jump to the end and check the pixels of the scene are not all background
         page.get_by_role("button", name="End").click(force=True)
@@ -427,6 +428,7 @@ def test_live_tether_colours_and_break(browser, broken):
         page.goto(f"http://127.0.0.1:{app.server.get_port()}/")
         page.get_by_role("cell", name="tether links attached").wait_for(timeout=30000)
         client = next(iter(app.server.get_clients().values()))
+        view = only_view(app)
 
         def expected(i):  # the recorded temperatures' colours, from the palette's stops
             return palette_colour(s["tether_temperature"][i][fr.link_attached[i]], cold, limit)
@@ -460,7 +462,7 @@ def test_live_tether_colours_and_break(browser, broken):
         i_hot = _hot_frame(fr)
         t_hot = s["tether_temperature"][i_hot]
         assert t_hot.max() > 650 and np.ptp(t_hot) > 100
-        app.jump_to(i_hot)
+        view.jump_to(i_hot)
         r = _wait_readout(page, lambda r: abs(r["t"] - fr.t[i_hot]) < 0.06)
         assert r["tether_T"] == sig(t_hot.max()) and r["attached"] == 4
         _check_sig(r["safety"], 1 / np.max(s["tether_strength_use"][i_hot]))
@@ -475,14 +477,14 @@ def test_live_tether_colours_and_break(browser, broken):
         r = _wait_readout(page, lambda r: r["attached"] == 3)
         assert r["t"] == round(float(fr.t[i_break]), 1) and 0 <= r["t"] - t_ev < 5.0, (r, t_ev)
         assert r["tether_T"] == sig(np.nanmax(s["tether_temperature"][i_break])) and r["links"] == 4
-        assert app.nodes.tether.points.shape == (3, 2, 3)
+        assert view.nodes.tether.points.shape == (3, 2, 3)
         check(i_break, "break")
 
         # after the last break: no tether
         page.get_by_role("button", name="End").click(force=True)
         r = _wait_readout(page, lambda r: r["attached"] == 0)
         assert r["attached"] == 0 and r["safety"] == "broken" and r["tether_T"] == "—"
-        assert not app.nodes.tether.visible
+        assert not view.nodes.tether.visible
         page.close()
     finally:
         app.stop()
@@ -509,9 +511,10 @@ def test_whole_earth_shows_the_coastlines(browser, result):
         page.goto(f"http://127.0.0.1:{app.server.get_port()}/")
         page.get_by_role("cell", name="tether links attached").wait_for(timeout=30000)
         client = next(iter(app.server.get_clients().values()))
+        shown = only_view(app)
         page.get_by_role("button", name="End").click(force=True)
         _wait_readout(page, lambda r: abs(r["t"] - fr.t[-1]) < 0.1)
-        i = app.frame
+        i = shown.frame
         coast_rgb = client_shows(display_rgb(globe.COAST_RGB))
         r = fr.earth_radius_km
         turn = quat_to_matrix(fr.earth_wxyz[i])
@@ -535,7 +538,7 @@ def test_whole_earth_shows_the_coastlines(browser, result):
             v = np.rint(ch / 2 + focal * c[:, 1] / c[:, 2]).astype(int)
             inside = (u >= 2) & (u < cw - 2) & (v >= 2) & (v < ch - 2)
             k = cw / cam.image_width  # CSS px per pixel of the client's report, which the labels were laid out in
-            for x, y, w, h in app.nodes.annotations.boxes.values():  # not under a label
+            for x, y, w, h in shown.nodes.annotations.boxes.values():  # not under a label
                 inside &= ~((u > k * x - 3) & (u < k * (x + w) + 3) & (v > k * y - 3) & (v < k * (y + h) + 3))
             hit = [
                 np.abs(im[y - 2 : y + 3, x - 2 : x + 3] - coast_rgb).max(axis=2).min() <= 30

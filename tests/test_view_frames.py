@@ -198,20 +198,21 @@ def test_sig_and_ticks():
 def test_plot_data_and_scales(frames):
     """What the viewer sends its uPlot plots: fixed x and y ranges over the data (the client's own ranging fails),
     finite curves, the cursor at the current time, the profile over the whole heat shield with its interfaces."""
-    from tether_viz.view.viser_app import serve
+    from tether_viz.view.viser_app import ClientView, serve
 
     app = serve(frames, host="127.0.0.1", port=0)
     try:
+        view = ClientView(app, app.server)  # one view, without a browser
         i = frames.event_index("release")
-        app.set_frame(i)
-        assert [p.title for p in app.plots] == [
+        view.set_frame(i)
+        assert [p.title for p in view.plots] == [
             "Altitude [km]",
             "Speed [km/s]",
             "Heat flux [kW/m²]",
             "Surface temperature [K]",
         ]
-        assert [s_["stroke"] for s_ in app.plots[1].series[1:3]] == ["#2ca02c", "#9467bd"]
-        for plot in app.plots:
+        assert [s_["stroke"] for s_ in view.plots[1].series[1:3]] == ["#2ca02c", "#9467bd"]
+        for plot in view.plots:
             x, *ys, cursor = plot.data
             assert plot.scales["x"]["auto"] is False and plot.scales["y"]["auto"] is False
             assert plot.scales["x"]["range"] == pytest.approx((0.0, frames.t[-1]))
@@ -220,7 +221,7 @@ def test_plot_data_and_scales(frames):
                 assert np.all(np.isfinite(y)) and lo < y.min() and y.max() < hi
             k = np.nonzero(np.isfinite(cursor))[0]
             assert len(k) == 2 and np.all(x[k] == frames.t[i]) and tuple(cursor[k]) == (lo, hi)
-        prof = app.profile
+        prof = view.profile
         x, temp, *marks = prof.data
         assert prof.scales["x"]["range"] == pytest.approx((0.0, 185.8)) and x[0] == 0 and x[-1] == pytest.approx(185.8)
         np.testing.assert_allclose(np.interp(frames.depth * 1e3, x, temp), frames.temperature[i], rtol=0, atol=1e-9)
@@ -478,26 +479,27 @@ def test_scene_sends_link_colours_and_labels_the_breaks(broken_frames):
     """What the viewer (and the offline recording, which records show()) sends: per-segment colours of the attached
     links, no tether after the last break, one label for the two breaks (15 s apart) that gives each."""
     from tether_viz.view.colours import display_rgb
-    from tether_viz.view.viser_app import serve
+    from tether_viz.view.viser_app import ClientView, serve
 
     fr = broken_frames
     app = serve(fr, host="127.0.0.1", port=0)
     try:
+        view = ClientView(app, app.server)  # one view, without a browser
         i = fr.event_index("tether_break")
         for j, k in ((i - 1, 4), (i, 3)):
-            app.set_frame(j)
-            assert app.nodes.tether.visible and app.nodes.tether.points.shape == (k, 2, 3)
-            sent = np.asarray(app.nodes.tether.colors)
+            view.set_frame(j)
+            assert view.nodes.tether.visible and view.nodes.tether.points.shape == (k, 2, 3)
+            sent = np.asarray(view.nodes.tether.colors)
             assert sent.shape == (k, 2, 3) and np.all(sent[:, 0] == sent[:, 1])
             np.testing.assert_array_equal(sent[:, 0], display_rgb(fr.tether_rgb[j, :k]))
-            assert len(app.nodes.tether_masses.points) == k
-            np.testing.assert_allclose(app.nodes.atmosphere.wxyz, fr.orbit_wxyz[j])
-        app.set_frame(fr.n - 1)
-        assert not app.nodes.tether.visible and not app.nodes.tether_masses.visible
-        labels = [lb.text for lb in app.nodes.event_labels if lb.text.startswith("Tether break")]
+            assert len(view.nodes.tether_masses.points) == k
+            np.testing.assert_allclose(view.nodes.atmosphere.wxyz, fr.orbit_wxyz[j])
+        view.set_frame(fr.n - 1)
+        assert not view.nodes.tether.visible and not view.nodes.tether_masses.visible
+        labels = [lb.text for lb in view.nodes.event_labels if lb.text.startswith("Tether break")]
         assert len(labels) == 1 and labels[0].index("link 4 broke") < labels[0].index("link 1 broke")
-        assert "Tether break" in [b.label for b in app.jump.values()]
-        assert "zylon" in app.legend.content and "923 K" in app.legend.content
+        assert "Tether break" in [b.label for b in view.jump.values()]
+        assert "zylon" in view.legend.content and "923 K" in view.legend.content
     finally:
         app.stop()
 

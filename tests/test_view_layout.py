@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from browser_support import ARTIFACTS
+from browser_support import ARTIFACTS, only_view
 
 PHASES = (("Release", "release"), ("Peak heating", "peak_heat_flux"), ("Tether break", "tether_break"))
 
@@ -77,11 +77,11 @@ def test_labels_fit_every_frame(fr, mode, scale, width):
     label, the capsule always."""
     from tether_viz.view.layout import MARGIN_PX, Viewport
     from tether_viz.view.annotations import VISER_FOV
-    from tether_viz.view.viser_app import serve
+    from tether_viz.view.viser_app import ClientView, serve
 
     app = serve(fr, host="127.0.0.1", port=0, mode=mode, scale=scale)
     try:
-        nodes, height = app.nodes, 900
+        nodes, height = ClientView(app, app.server).nodes, 900  # one view, without a browser
         cam = fr.camera(mode, scale)
         vp = Viewport.looking_at(cam.position, cam.look_at, cam.up, VISER_FOV, width, height)
         nodes.set_view(vp)
@@ -207,10 +207,11 @@ def _settled(page, app, png, timeout=150.0):
     while True:
         page.screenshot(path=str(png), timeout=120000)
         info = page.evaluate(PAGE_JS)
-        view = app.nodes.view
+        nodes = only_view(app).nodes
+        view = nodes.view
         same = view is not None and (view.width, view.height) == tuple(info["pixels"])
         problems = (
-            _problems(info, png, app.nodes.annotations.boxes)
+            _problems(info, png, nodes.annotations.boxes)
             if same
             else [("the viewer has not been told this canvas yet", view and (view.width, view.height), info["pixels"])]
         )
@@ -243,7 +244,7 @@ def _open(browser, app, width, height=900):
 
 def _jump(page, app, fr, button, kind):
     page.get_by_role("button", name=button).click(force=True, timeout=60000)
-    _wait(lambda: app.frame == fr.event_index(kind), what=f"the {button} button")
+    _wait(lambda: only_view(app).frame == fr.event_index(kind), what=f"the {button} button")
 
 
 @pytest.mark.browser
