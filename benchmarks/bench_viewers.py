@@ -7,7 +7,7 @@ paper's 20 km / 1 mm case unless RECORDING is given). Its clients:
   page scrubs as a user does: it clicks the time slider's track at a random place and waits for its readout's time
   to show the frame of the slider's new value (the last frame at or before it, from the recording). Its latency is
   from the click's pointerdown to the readout's text changing to that value, both timed in the page.
-- wire clients: users whose browsers are elsewhere. Each speaks viser's websocket protocol (viser 1.1): it sends
+- protocol clients: users whose browsers are elsewhere. Each speaks viser's websocket protocol (viser 1.1): it sends
   the slider's new value as a page does and times the readout's update arriving. The server does for it what it
   does for a page, and no rendering happens on this machine.
 
@@ -15,7 +15,7 @@ Each client has its own time (``viser_app.ClientView``): it waits for its own fr
 end each readout must show that client's own last scrub.
 
 Rounds, each client scrubbing SCRUBS times with a short pause between: one page alone; one page with CLIENTS - 1
-wire clients scrubbing at once (eight users on one server, the others' browsers on their own machines); CLIENTS
+protocol clients scrubbing at once (eight users on one server, the others' browsers on their own machines); CLIENTS
 pages at once, twice (two waves). Goals (the reliability issue): a client's median scrub-to-frame latency under
 GOAL_MS, alone and with CLIENTS at once; the server's RSS bounded: at most PER_CLIENT_MB a connected client above
 its RSS before any, and no growth from wave to wave (WAVE_SLACK_MB) once the clients have left.
@@ -37,8 +37,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import msgspec
 import numpy as np
 import psutil
+import viser
+import websockets
+import zstandard
 
 GOAL_MS = 100.0
 """The reliability issue: a client's median scrub-to-frame latency, alone and with eight at once."""
@@ -203,16 +207,10 @@ class Page(User):
         await self.context.close()
 
 
-class Wire(User):
+class Protocol(User):
     """A user whose browser is elsewhere: viser's websocket protocol (viser 1.1), scrubbing as its slider does."""
 
     async def open(self):
-        import msgspec
-        import viser
-        import websockets
-        import zstandard
-
-        self._encode, self._decode, self._zstd = msgspec.msgpack.encode, msgspec.msgpack.decode, zstandard
         ws_url = self.url.replace("http://", "ws://")
         self.ws = await websockets.connect(ws_url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
         self.text, self.when, self.slider, self.readout = None, 0.0, None, None
@@ -220,7 +218,7 @@ class Wire(User):
         self.reader = asyncio.create_task(self._read())
         # viser counts a client as connected from its first camera report: a page's canvas beside the panel
         await self.ws.send(
-            self._encode(
+            msgspec.msgpack.encode(
                 {
                     "type": "ViewerCameraMessage",
                     "wxyz": (1.0, 0.0, 0.0, 0.0),
@@ -242,10 +240,10 @@ class Wire(User):
     async def _read(self):
         """Keep the readout's time (and when it changed) from the server's message windows; ``changed`` is set after
         each window."""
-        dec = self._zstd.ZstdDecompressor()
+        dec = zstandard.ZstdDecompressor()
         async for raw in self.ws:
             size, packed = int.from_bytes(raw[:8], "little"), int.from_bytes(raw[8:16], "little")
-            window = self._decode(dec.decompress(raw[16 : 16 + packed], max_output_size=size))
+            window = msgspec.msgpack.decode(dec.decompress(raw[16 : 16 + packed], max_output_size=size))
             for m in window["messages"]:
                 kind, props = m["type"], m.get("props") or {}
                 if kind == "GuiSliderMessage" and props.get("label") == "Time [s]":
@@ -269,7 +267,7 @@ class Wire(User):
         shown, value = self.text, round(self.rng.uniform(0.02, 0.98) * self.t_max, 1)
         self.sent = time.perf_counter()
         msg = {"type": "GuiUpdateMessage", "uuid": self.slider, "updates": {"value": value}}
-        await self.ws.send(self._encode(msg))
+        await self.ws.send(msgspec.msgpack.encode(msg))
         return self.frame_text(value), shown
 
     async def until(self, want: str, ms: float):
@@ -311,20 +309,20 @@ def cpu_s(procs) -> float:
     return total
 
 
-async def round_(browser, url, fr, pages, wires, scrubs, server, seed):
-    """``pages`` pages and ``wires`` wire clients open the viewer, scrub at once, and leave. Returns the pages'
-    latencies (ms), the wire clients', the scrubs lost, the server's peak RSS (MB) from the first opening to the last
-    scrub, whether each client's readout shows its own last scrub, and (this process and its browser's CPU s, the
-    server's CPU s, wall s) while they scrubbed."""
-    rngs = np.random.default_rng(seed).spawn(pages + wires)
-    users = [Page(browser, url, fr, r) for r in rngs[:pages]] + [Wire(url, fr, r) for r in rngs[pages:]]
+async def round_(browser, url, fr, pages, protocols, scrubs, server, seed):
+    """``pages`` pages and ``protocols`` protocol clients open the viewer, scrub at once, and leave. Returns the
+    pages' latencies (ms), the protocol clients', the scrubs lost, the server's peak RSS (MB) from the first opening
+    to the last scrub, whether each client's readout shows its own last scrub, and (this process and its browser's
+    CPU s, the server's CPU s, wall s) while they scrubbed."""
+    rngs = np.random.default_rng(seed).spawn(pages + protocols)
+    users = [Page(browser, url, fr, r) for r in rngs[:pages]] + [Protocol(url, fr, r) for r in rngs[pages:]]
     stop = asyncio.Event()
     sampler = Sampler(server)
     watch = asyncio.create_task(sampler.run(stop))
     t_open = time.perf_counter()
     await asyncio.gather(*(u.open() for u in users))
     await asyncio.gather(*(u.scrub(0, WARM_UP) for u in users))
-    print(f"  {pages} page(s), {wires} wire client(s) open in {time.perf_counter() - t_open:.0f} s", flush=True)
+    print(f"  {pages} page(s), {protocols} protocol client(s) open in {time.perf_counter() - t_open:.0f} s", flush=True)
     here = [psutil.Process(), *psutil.Process().children(recursive=True)]
     cpu0, srv0, t0 = cpu_s(here), cpu_s([server]), time.perf_counter()
     await asyncio.gather(*(u.scrub(scrubs) for u in users))
@@ -336,8 +334,8 @@ async def round_(browser, url, fr, pages, wires, scrubs, server, seed):
     for u in users:
         await u.close()
     page_ms = [x for u in users[:pages] for x in u.latencies_ms]
-    wire_ms = [x for u in users[pages:] for x in u.latencies_ms]
-    return page_ms, wire_ms, sum(u.lost for u in users), sampler.peak, own, cpu
+    protocol_ms = [x for u in users[pages:] for x in u.latencies_ms]
+    return page_ms, protocol_ms, sum(u.lost for u in users), sampler.peak, own, cpu
 
 
 def verdict_ms(median: float) -> str:
@@ -379,21 +377,21 @@ async def main_async(args, path: Path, log: Path):
             bound = before + n * PER_CLIENT_MB
             mem.append(("before any client", before, ""))
             after = []
-            for name, pages, wires, seed in (
+            for name, pages, protocols, seed in (
                 ("1 page alone", 1, 0, 1),
-                (f"1 page, {n - 1} wire clients at once", 1, n - 1, 2),
+                (f"1 page, {n - 1} protocol clients at once", 1, n - 1, 2),
                 (f"{n} pages at once, wave 1", n, 0, 3),
                 (f"{n} pages at once, wave 2", n, 0, 4),
             ):
-                page_ms, wire_ms, lost, peak, own, cpu = await round_(
-                    browser, url, fr, pages, wires, args.scrubs, server, seed
+                page_ms, protocol_ms, lost, peak, own, cpu = await round_(
+                    browser, url, fr, pages, protocols, args.scrubs, server, seed
                 )
                 rows.append(row(name, page_ms, lost, f"{sum(own)} of {len(own)}"))
-                if wires:
-                    rows.append(row(f"  its {wires} wire clients (the server's part)", wire_ms, goal=False))
+                if protocols:
+                    rows.append(row(f"  its {protocols} protocol clients (the server's part)", protocol_ms, goal=False))
                 cpus.append((name, cpu))
                 ok = "met" if peak <= bound else "MISSED"
-                mem.append((f"{name} (peak)", peak, f"≤ {bound:.0f} MB: {ok}" if pages + wires == n else ""))
+                mem.append((f"{name} (peak)", peak, f"≤ {bound:.0f} MB: {ok}" if pages + protocols == n else ""))
                 after.append(await settle(server))
                 mem.append(("after they left", after[-1], ""))
             await browser.close()

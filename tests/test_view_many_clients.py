@@ -25,6 +25,10 @@ links = 4
 end_altitude_km = 120
 output_step_s = 5.0
 """
+PAGE_TIMEOUT_MS = 120_000
+"""How long a page's element may take to answer: three pages drawing in software WebGL on 2 cores beside the rest
+of the suite answer in seconds, but under a loaded machine a first frame has taken over 30 s (Playwright's
+default)."""
 VIEWPORT = {"width": 1000, "height": 720}
 """The canvas beside the panel (610 px) keeps the panel open (``viser_app.MIN_SCENE_PX``)."""
 MOVED_JS = "v => document.querySelector('.mantine-Slider-thumb').getAttribute('aria-valuenow') !== v"
@@ -116,6 +120,8 @@ def test_a_client_that_leaves_mid_stream_leaves_the_others_working(browser, view
     traceback."""
     (proc, url, log), fr = viewer, frames
     contexts = [browser.new_context(viewport=VIEWPORT) for _ in range(CLIENTS)]
+    for c in contexts:
+        c.set_default_timeout(PAGE_TIMEOUT_MS)
     pages = [c.new_page() for c in contexts]
     for page in pages:
         page.goto(url + "?fixedDpr=1")
