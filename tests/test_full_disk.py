@@ -1,5 +1,6 @@
-"""A run, a study and a dispersion whose file system fills: exit 1 naming the file, the recordings readable up to
-the failure, and --resume completing the table of an uninterrupted run once there is room again.
+"""A run, a study, a dispersion and a design search whose file system fills: exit 1 naming the file, the recordings
+readable up to the failure, and --resume completing the table of an uninterrupted run once there is room again (a
+design search: its budget, no finished trial run again).
 
 The fault is a file-size limit (RLIMIT_FSIZE, set in the child: a write past it fails with EFBIG) and, as root, a
 small tmpfs (ENOSPC). Each limit is taken from the files of an uninterrupted run, so that it falls inside the
@@ -7,6 +8,7 @@ recording's last chunk or inside a row of the table; that run, made here first, 
 limited process writes only its outputs.
 """
 
+import csv
 import os
 import resource
 import shutil
@@ -24,6 +26,7 @@ from tether_viz.record.mcap_log import McapRecorder
 from tether_viz.record.readback import load_recording
 from tether_viz.run.simulation import simulate
 from tether_viz.scenario.case import load_scenario
+from tether_viz.studies import design as ds
 from tether_viz.studies import dispersion as dp
 from tether_viz.studies import sweep, tables
 
@@ -49,12 +52,24 @@ seed = 1
 "atmosphere.density_scale" = { distribution = "truncated_normal", mean = 1.0, std = 0.15, low = 0.5, high = 1.5 }
 "capsule.drag_scale" = { distribution = "normal", mean = 1.0, std = 0.05 }
 """
+DESIGN = """
+name = "small"
+base = "base.toml"
+trials = 4
+seed = 3
+population = 2
+[variables]
+"tether.diameter_mm" = { low = 0.5, high = 2.0 }
+[objectives]
+tether_mass_kg = "minimize"
+peak_heat_flux_decrease_pct = "maximize"
+"""
 STUDY = 'base = "base.toml"\nequivalents = false\n[sweep]\n"tether.diameter_mm" = [1.0, 1.5]\n'
 CLI_TIMEOUT_S = 120  # a run here takes about 5 s; before the fix a full .rrd hung forever
 
 
 def files(tmp_path) -> Path:
-    for name, text in (("base.toml", BASE), ("d.toml", DISPERSION), ("s.toml", STUDY)):
+    for name, text in (("base.toml", BASE), ("d.toml", DISPERSION), ("s.toml", STUDY), ("g.toml", DESIGN)):
         (tmp_path / name).write_text(text)
     return tmp_path
 
@@ -170,3 +185,66 @@ def test_a_study_stopped_by_a_full_disk_resumes_to_the_uninterrupted_table(tmp_p
     logged = (d / "out" / sweep.CASE_LOG).read_bytes().splitlines(keepends=True)
     assert len(logged) == 2 and logged[0] == first  # case 0 kept, not run again
     assert sorted(p.name for p in (d / "out").glob("*.png")) == sorted(p.name for p in (d / "clean").glob("*.png"))
+
+
+# --------------------------------------------------------------------------------------------- a design search
+
+
+def trial_rows(out: Path) -> list:
+    with open(out / "trials.csv", newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_design_search_stopped_by_a_full_disk_resumes_its_budget_without_repeating_a_trial(tmp_path):
+    """The limit falls inside the front figure (its largest file; one trial a batch): exit 1 naming it, then
+    --resume completes the budget, the trials finished before keep their numbers and no design runs twice."""
+    d = files(tmp_path)
+    ds.run_design(ds.load_design(d / "g.toml"), d / "clean", workers=1, progress=False)
+    proc = cli(
+        ["design", "g.toml", "--out", "out", "--workers", "1", "-q"], d, (d / "clean" / "front.png").stat().st_size // 2
+    )
+    assert_clean_failure(proc, "out/front.png", "File too large")
+    assert "out/study.journal" in proc.stderr and "--resume" in proc.stderr
+    before = {r["trial"]: r for r in trial_rows(d / "out") if r["status"] == "ok"}
+    assert 1 <= len(before) < 4
+    assert main(["design", str(d / "g.toml"), "--out", str(d / "out"), "--workers", "1", "-q", "--resume"]) == 0
+    done = [r for r in trial_rows(d / "out") if r["status"] == "ok"]
+    assert len(done) == 4 and all(r == before[r["trial"]] for r in done if r["trial"] in before)
+    designs = [r["tether.diameter_mm"] for r in done if not r["repeat_of"]]
+    assert len(designs) == len(set(designs))
+
+
+JOURNAL_SCRIPT = """
+import resource, signal, sys
+from pathlib import Path
+from tether_viz.studies import design as ds
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[2]), int(sys.argv[2])))
+journal = ds._whole_line_journal(Path(sys.argv[1]))
+for i in range(1000):
+    try:
+        journal.append_logs([{"op_code": 0, "worker_id": "w", "study_name": "s", "record": i, "pad": "x" * 90}])
+    except OSError as err:
+        print(i, err.filename, err.strerror)
+        break
+"""
+
+
+def test_a_journal_record_that_does_not_fit_is_cut_off_whole(tmp_path):
+    """Optuna's journal backend leaves the part of a record that fitted, and the next record appended after it makes
+    the journal unreadable; the search's journal keeps whole records only, on a full disk and after a kill."""
+    path = tmp_path / "study.journal"
+    proc = subprocess.run([sys.executable, "-c", JOURNAL_SCRIPT, str(path), "1000"], capture_output=True, text=True)
+    written, name, reason = proc.stdout.split(maxsplit=2)
+    assert proc.returncode == 0 and name == str(path) and reason.strip() == "File too large", proc.stderr
+    data = path.read_bytes()
+    assert 0 < len(data) <= 1000 and data.endswith(b"\n")
+    journal = ds._whole_line_journal(path)  # room again: the journal reads, and takes more records
+    journal.append_logs([{"op_code": 0, "record": "after"}])
+    records = [log["record"] for log in journal.read_logs(0)]
+    assert records == [*range(int(written)), "after"]
+    with open(path, "ab") as f:  # a kill mid-record leaves part of one: cut off when the journal is opened
+        f.write(b'{"op_code":0,"rec')
+    journal = ds._whole_line_journal(path)
+    journal.append_logs([{"op_code": 0, "record": "resumed"}])
+    assert [log["record"] for log in journal.read_logs(0)] == [*records, "resumed"]

@@ -275,7 +275,9 @@ def cmd_design(args) -> int:
             run = run_design(
                 design, out, workers=args.workers, scheduler=args.dask, progress=not args.quiet, resume=args.resume
             )
-        except (KeyboardInterrupt, SchedulerLost) as err:
+        except (KeyboardInterrupt, OSError, SchedulerLost) as err:
+            if isinstance(err, OSError) and not err.filename:
+                raise
             return _stopped("design", err, f"the finished trials are in {out / 'study.journal'}", "the budget")
     except (DesignError, ExecutorError) as err:
         print(f"tether-viz design: error: {err}", file=sys.stderr)

@@ -46,7 +46,7 @@ from tether_viz.studies.batch import (
     run_jobs,
     untethered_twin,
 )
-from tether_viz.studies.tables import replacing, write_csv
+from tether_viz.studies.tables import LineLog, replacing, write_csv
 
 DESIGN_KEYS = {"name", "description", "base", "trials", "seed", "sampler", "population", "fixed", "variables"}
 DESIGN_KEYS |= {"objectives", "constraints"}
@@ -346,7 +346,6 @@ def _study(design: Design, out_dir: Path, resume: bool):
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
 
     journal, meta_path = out_dir / JOURNAL, out_dir / META
     meta = json.loads(json.dumps({"name": design.name, **design.fingerprint()}, default=str))
@@ -370,11 +369,31 @@ def _study(design: Design, out_dir: Path, resume: bool):
         sampler = optuna.samplers.TPESampler(seed=design.seed, multivariate=True, n_startup_trials=design.population)
     return optuna.create_study(
         study_name=design.name,
-        storage=JournalStorage(JournalFileBackend(str(journal))),
+        storage=JournalStorage(_whole_line_journal(journal)),
         directions=[d for _, d in design.objectives],
         sampler=sampler,
         load_if_exists=True,
     )
+
+
+def _whole_line_journal(path: Path):
+    """Optuna's journal file, its records appended whole or not at all. Optuna's own backend leaves the part of a
+    record that fitted when a write fails (a full disk, a file-size limit, a kill), and the next record appended
+    after it makes the journal unreadable; here a failed append is cut off again, raised as an OSError naming the
+    journal, and a part record left by a kill is cut off when the journal is opened."""
+    from optuna.storages.journal import JournalFileBackend
+
+    class WholeLineJournal(JournalFileBackend):
+        def append_logs(self, logs: list) -> None:  # one writer: the search's own process (workers only run)
+            with LineLog(path) as log:
+                log.write("".join(json.dumps(entry, separators=(",", ":")) + "\n" for entry in logs))
+
+    if path.exists():
+        data = path.read_bytes()
+        if data and not data.endswith(b"\n"):
+            with open(path, "r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
+    return WholeLineJournal(str(path))
 
 
 def _row(design: Design, trial) -> dict:
@@ -533,8 +552,8 @@ class _TwinCache:
     def add(self, key: str, outcome: Outcome):
         if outcome.ok:
             self.summaries[key] = outcome.summary
-            with open(self.path, "a", encoding="utf-8") as f:
-                f.write(json.dumps({"key": key, "summary": outcome.summary.to_json()}) + "\n")
+            with LineLog(self.path) as log:
+                log.write(json.dumps({"key": key, "summary": outcome.summary.to_json()}) + "\n")
 
 
 def write_outputs(design: Design, study, out_dir: Path, figures: bool = True) -> tuple[list, list]:
@@ -557,7 +576,8 @@ def write_outputs(design: Design, study, out_dir: Path, figures: bool = True) ->
         doc["description"] = f"design search {design.name}, trial {r['trial']}: " + ", ".join(
             f"{m} = {r[m]:.4g}" for m, _ in design.objectives
         )
-        (front_dir / f"{file_stem(doc['name'])}.toml").write_text(tomli_w.dumps(doc), encoding="utf-8")
+        with replacing(front_dir / f"{file_stem(doc['name'])}.toml") as f:
+            f.write(tomli_w.dumps(doc).encode("utf-8"))
     if figures:
         from tether_viz.studies import design_plots, plots
 
