@@ -97,13 +97,12 @@ def random_damage(data: bytes, rng: random.Random, fmt: str) -> tuple:
     return kind, overwrite(data, at, struct.pack("<Q", rng.choice(BOMBS)))
 
 
-def read(path, salvage: bool, ref, exact: bool, times: list) -> tuple:
+def read(path, salvage: bool, ref, times: list) -> tuple:
     """Read one damaged file and check what the user gets; ("error", 0), or ("partial" or "whole", the samples
     read). The seconds it took are appended to ``times``.
 
-    ``exact``: the samples read must be the run's first samples, bit for bit: an MCAP file (its chunks carry
-    CRCs), an .rrd cut short. An .rrd holds no checksum of its values, so otherwise only their shapes are
-    checked (docs/recordings.md).
+    The samples read must be the run's first samples, bit for bit, and the events and the summary the run's: an
+    MCAP file's chunks carry CRCs, an .rrd the recorder's own checksums (docs/recordings.md).
     """
     t0 = time.perf_counter()
     try:
@@ -129,13 +128,11 @@ def read(path, salvage: bool, ref, exact: bool, times: list) -> tuple:
     for name, v in series.items() if n else ():
         want = ref.series[name][:n]
         assert v.shape == want.shape and v.dtype.kind == want.dtype.kind, name  # "U": as long as its longest phase
-        if exact:
-            same = list(v) == list(want) if v.dtype.kind == "U" else np.array_equal(v, want, equal_nan=True)
-            assert same, name
-    if exact:
-        assert list(rec.result.events) == list(ref.events[: len(rec.result.events)])
-        if rec.complete:
-            assert rec.result.summary["peak_heat_flux_W_m2"] == ref.summary["peak_heat_flux_W_m2"]
+        same = list(v) == list(want) if v.dtype.kind == "U" else np.array_equal(v, want, equal_nan=True)
+        assert same, name
+    assert list(rec.result.events) == list(ref.events[: len(rec.result.events)])
+    if rec.complete:
+        assert rec.result.summary["peak_heat_flux_W_m2"] == ref.summary["peak_heat_flux_W_m2"]
     return ("whole" if n == len(ref.t) and rec.complete else "partial"), n
 
 
@@ -156,7 +153,7 @@ def test_intact_recordings_read_back_bit_for_bit(made):
     d, ref, _ = made
     for fmt in ("mcap", "rrd"):
         for salvage in (False, True):
-            assert read(d / f"r.{fmt}", salvage, ref, True, []) == ("whole", len(ref.t))
+            assert read(d / f"r.{fmt}", salvage, ref, []) == ("whole", len(ref.t))
             assert not recording.load_recording(d / f"r.{fmt}", salvage=salvage).salvaged
 
 
@@ -175,7 +172,7 @@ def test_mcap_cut_at_every_chunk_boundary(made):
             path = write(d, f"chunk{i}_{cut}.mcap", data["mcap"][:cut])
             with pytest.raises(recording.RecordingError, match="truncated or damaged.*--salvage"):
                 recording.load_recording(path)
-            outcome, n = read(path, True, ref, True, times)
+            outcome, n = read(path, True, ref, times)
             assert outcome == "partial"
             counts.append(n)
             path.unlink()
@@ -184,7 +181,7 @@ def test_mcap_cut_at_every_chunk_boundary(made):
     assert kept[0] == 0 and kept == sorted(kept)
     data_end = next(start for start, opcode, _ in heads if opcode == 0x0F)  # opcode 15: DataEnd
     path = write(d, "data_end.mcap", data["mcap"][:data_end])  # every chunk, with its message indexes
-    assert read(path, True, ref, True, times) == ("whole", len(ref.t))
+    assert read(path, True, ref, times) == ("whole", len(ref.t))
     assert "none is missing" in recording.load_recording(path, salvage=True).damage
     assert len(set(kept)) > 20  # the samples come back chunk by chunk
     report(f"MCAP, {2 * len(chunks)} cuts at and inside its {len(chunks)} chunks", times)
@@ -201,7 +198,7 @@ def test_rrd_cut_at_message_boundaries(made):
     kept, times = [], []
     for k, i in enumerate(picks):
         path = write(d, f"msg{i}.rrd", data["rrd"][: messages[i][0]])
-        kept.append(read(path, k % 2 == 1, ref, True, times)[1])  # strict and salvage in turn
+        kept.append(read(path, k % 2 == 1, ref, times)[1])  # strict and salvage in turn
         path.unlink()
     assert kept == sorted(kept) and kept[0] == 0 and kept[-1] > len(ref.t) // 2
     report(f".rrd, cuts at {len(picks)} of its {len(messages)} message boundaries", times)
@@ -211,17 +208,16 @@ def test_rrd_cut_at_message_boundaries(made):
 @pytest.mark.parametrize("fmt", ["mcap", "rrd"])
 def test_seeded_random_damage(made, fmt):
     """Bits flipped, cuts, ranges repeated, length fields overwritten with gigabytes: an error or a salvage,
-    never another exception; an MCAP file never gives back a changed value. (The MCAP bytes are the same on
-    every run; the .rrd's are not, rerun's chunk ids being drawn anew, so its cases check what holds for any
-    damage.)"""
+    never another exception, and never a changed value back: the MCAP's CRCs and the .rrd's own checksums find
+    it. (The MCAP bytes are the same on every run; the .rrd's are not, rerun's chunk ids being drawn anew, so
+    its cases check what holds for any damage.)"""
     d, ref, data = made
     rng = random.Random(f"{SEED}-{fmt}")
     outcomes, times = {}, []
     for i in range(RANDOM_CASES[fmt]):
         kind, damaged = random_damage(data[fmt], rng, fmt)
         path = write(d, f"random{i}.{fmt}", damaged)
-        exact = fmt == "mcap" or kind == "cut"
-        outcome, _ = read(path, i % 2 == 1, ref, exact, times)  # strict and salvage in turn
+        outcome, _ = read(path, i % 2 == 1, ref, times)  # strict and salvage in turn
         outcomes[outcome] = outcomes.get(outcome, 0) + 1
         path.unlink()
     assert outcomes.get("error", 0) and outcomes.get("partial", 0)  # both ways out are taken
@@ -247,6 +243,54 @@ def test_mcap_metadata_damage_is_found_by_the_data_section_crc(made):
     rec = recording.load_recording(path, salvage=True)
     assert "scenario read back may be wrong" in rec.damage and "none is missing" in rec.damage
     assert len(rec.result.t) == len(ref.t)
+
+
+def test_rrd_an_altered_value_fails_its_checksum(made):
+    """A value changed by one ulp still decodes, so only the recorder's checksum finds it: refused, or the samples
+    before it kept bit for bit."""
+    d, ref, data = made
+    rrd = data["rrd"]
+    stored = {i: np.float64(x).tobytes() for i, x in enumerate(ref.series["flight_path_angle"])}
+    i = next(i for i in range(len(ref.t) // 2, len(ref.t)) if rrd.count(stored[i]) == 1)  # stored once, raw
+    at = rrd.index(stored[i])
+    path = write(d, "value.rrd", overwrite(rrd, at, bytes([rrd[at] ^ 1])))
+    with pytest.raises(recording.RecordingError, match=f"its sample {i} fails its checksum"):
+        recording.load_recording(path)
+    assert read(path, True, ref, []) == ("partial", i)
+
+
+@pytest.mark.parametrize(
+    "what, why",
+    [
+        ("metadata", "its metadata fails its checksum, so the scenario read back may be wrong"),
+        ("summary", "its summary fails its checksum and is dropped"),
+        ("release", "its event 1 fails its checksum: it and 2 after it are dropped"),
+    ],
+)
+def test_rrd_altered_text_fails_its_checksum(tmp_path, monkeypatch, what, why):
+    """The metadata, the summary and the events are stored compressed, so a checksum that does not match them is
+    made by the recorder here (the text it covers, altered first): refused, or salvaged saying what it dropped."""
+    real = integrity.text_crc32
+
+    def altered(value):
+        hit = {
+            "metadata": isinstance(value, dict) and "scenario_values_json" in value,
+            "summary": isinstance(value, str) and '"stop_reason"' in value,
+            "release": isinstance(value, list) and value[1] == "release",
+        }[what]
+        return real(str(value) + "!") if hit else real(value)
+
+    monkeypatch.setattr(integrity, "text_crc32", altered)
+    scenario = from_dict(SMALL)
+    ref = simulate(scenario, [RerunRecorder(tmp_path / "r.rrd", flush_every=10)])
+    monkeypatch.setattr(integrity, "text_crc32", real)
+    with pytest.raises(recording.RecordingError, match=why):
+        recording.load_recording(tmp_path / "r.rrd")
+    rec = recording.load_recording(tmp_path / "r.rrd", salvage=True)
+    assert why in rec.damage and len(rec.result.t) == len(ref.t)
+    assert rec.complete == (what != "summary")
+    kept = 1 if what == "release" else len(ref.events)
+    assert [e.kind for e in rec.result.events] == [e.kind for e in ref.events][:kept]
 
 
 def test_rrd_a_decoder_crash_is_cut_off(made, monkeypatch):

@@ -213,6 +213,7 @@ E_HEATMAP_FIGURE = "/profile/heatmap_figure"  # 2-D figure of the heat map, stat
 E_PROFILE_CURRENT = "/profile/current"  # BarChart, decimated steps
 E_EVENTS = "/events"  # TextLog at each event
 E_DATA = "/data"  # /data/<Sample field>: Scalars, exact SI copies for recording.load
+E_DATA_CRC = "/data/crc32"  # Scalars: each step's CRC-32 of its /data values (record.integrity.values_crc32)
 E_META = "/meta"  # static TextDocument: scenario text and how the recording was made
 E_SUMMARY = "/summary"  # static TextDocument (JSON) at the end
 

@@ -6,16 +6,21 @@ size is checked against its zstd frame before it is decompressed, its CRC after,
 at the data end. Rerun: its decoder aborts the process it runs in on some damaged bytes (a Rust panic in
 arrow-ipc, seen on one flipped bit of a 1.4 MB file), so ``rrd_crash`` first has ``rerun rrd print`` read
 the file in a process of its own, and ``rrd_decodable`` cuts a file it crashes on before the message it
-crashes on.
+crashes on. rerun's format keeps no checksum of the values it holds, so the .rrd recorder stores its own beside
+them (``values_crc32``, ``text_crc32``): each step's exact values, each event, the metadata and the summary.
 """
 
 import io
+import json
 import os
 import shutil
 import struct
 import subprocess
 import sys
+import zlib
 from pathlib import Path
+
+import numpy as np
 
 MCAP_MAX_CHUNK_BYTES = 1 << 28
 """The most uncompressed bytes a chunk may claim (256 MiB, a thousand times ``channels.MCAP_CHUNK_SIZE``, the
@@ -26,6 +31,25 @@ DATA_ALTERED = (
     "be wrong"
 )
 """Why a file whose chunks are intact fails the CRC mcap's data end holds."""
+
+
+def values_crc32(rows) -> np.ndarray:
+    """The CRC-32 of each row of ``rows`` (n, k), its values as float64 little-endian with every NaN as one bit
+    pattern (a reader may give a NaN back as another, or as None); as floats, which hold them exactly."""
+    a = np.array(rows, "<f8", ndmin=2)
+    a[np.isnan(a)] = np.nan
+    return np.array([zlib.crc32(r.tobytes()) for r in a], float)
+
+
+def text_crc32(value) -> float:
+    """The CRC-32 of ``value`` (strings, numbers, lists and dicts of them) as canonical JSON."""
+    return float(zlib.crc32(json.dumps(value, sort_keys=True).encode("utf-8")))
+
+
+def non_empty(meta: dict) -> dict:
+    """The entries of ``meta`` that are not empty strings: what its checksum covers (rerun keeps an empty string
+    of an AnyValues, or drops it)."""
+    return {k: v for k, v in meta.items() if v not in ("", None)}
 
 
 def chunk_records(chunk) -> list:

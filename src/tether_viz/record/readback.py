@@ -376,24 +376,43 @@ def _load_rrd(path: Path, salvage_: bool) -> Recording:
         static, temporal = _rrd_columns(store)
     except (ValueError, KeyError, TypeError, IndexError) as err:
         raise RecordingError(path, f"holds a malformed chunk ({err})") from None
-    meta = {k: (v[0] if isinstance(v, list) and len(v) == 1 else v) for k, v in static.get(C.E_META, {}).items()}
+    meta = {k: _one(v) for k, v in static.get(C.E_META, {}).items()}
     _check_metadata(path, meta, "Rerun .rrd")
+    altered = []  # what fails its checksum (recordings written before 0.3.0 have none)
+    if not _crc_holds(static.get(C.E_DATA, {}).get("metadata_crc32"), integrity.non_empty(meta)):
+        altered.append("its metadata fails its checksum, so the scenario read back may be wrong")
     meta.setdefault("scenario_text", "")
     scenario = _scenario(path, meta)
     try:
         samples, gap = _rrd_samples(static, temporal)
-        events = _rrd_events(store)
-        sj = static.get(C.E_SUMMARY, {}).get("summary_json")
-        sj = sj[0] if isinstance(sj, list) else sj
+        events, bad_event = _rrd_events(store)
+        sj = _one(static.get(C.E_SUMMARY, {}).get("summary_json"))
         summary = json.loads(sj) if sj else None
+        if summary is not None and not _crc_holds(static[C.E_SUMMARY].get("summary_crc32"), sj):
+            altered.append("its summary fails its checksum and is dropped")
+            summary = None
         depth = static.get(C.E_META + "/depth_m", {}).get("Scalars:scalars", [])
     except (ValueError, KeyError, TypeError, IndexError, AttributeError) as err:
         raise RecordingError(path, f"holds malformed data ({err})") from None
-    if gap and not salvage_:
-        raise RecordingError(path, f"is damaged: {gap}; {_RRD_HINT}", incomplete=True)
-    damage = "; ".join(x for x in (damage, gap) if x)
+    if bad_event:
+        altered.append(bad_event)
+    if (gap or altered) and not salvage_:
+        raise RecordingError(
+            path, f"is damaged: {'; '.join([gap, *altered] if gap else altered)}; {_RRD_HINT}", incomplete=True
+        )
+    damage = "; ".join(x for x in (damage, gap, *altered) if x)
     parts = (samples, events, summary, depth)
     return _recording(path, "rrd", scenario, meta, parts, damage, summary is not None and not gap)
+
+
+def _one(value):
+    """A static AnyValues value: the value of a one-element list."""
+    return value[0] if isinstance(value, list) and len(value) == 1 else value
+
+
+def _crc_holds(stored, value) -> bool:
+    """Whether ``value`` has the checksum ``stored`` beside it; True where there is none (older recordings)."""
+    return stored is None or _one(stored) == integrity.text_crc32(value)
 
 
 def _rrd_columns(store) -> tuple:
@@ -441,6 +460,12 @@ def _rrd_samples(static: dict, temporal: dict) -> tuple:
                 col = next(iter(cols.values())) if len(cols) == 1 else cols.get("Scalars:scalars")
                 for k, v in zip(steps, col):
                     rows[f.name].setdefault(k, v)
+    crcs = {}  # step -> its values' CRC-32 (recordings written before 0.3.0 have none)
+    for steps, cols in temporal.get(C.E_DATA_CRC, []):
+        for k, v in zip(steps, cols.get("Scalars:scalars", [])):
+            crcs.setdefault(k, v)
+    if crcs:
+        rows["crc32"] = crcs
     runs = {name: next(i for i in range(len(r) + 1) if i not in r) for name, r in rows.items()}
     gap = next((f"its /data/{k} lacks step {runs[k]} but holds later ones" for k in rows if len(rows[k]) > runs[k]), "")
     if not gap and static.get(C.E_SUMMARY) and len(set(runs.values())) > 1:  # a finished run logs every field
@@ -448,11 +473,20 @@ def _rrd_samples(static: dict, temporal: dict) -> tuple:
         gap = f"its /data/{short} holds {runs[short]} steps, other fields {max(runs.values())}"
     samples = []
     for i in range(min(runs.values())):
+        row = {name: r[i] for name, r in rows.items()}
+        if crcs and _one(row["crc32"]) != _values_crc32(row, rows):
+            return samples, f"its sample {i} fails its checksum (a value is altered)"
         try:
-            samples.append(_rrd_sample({name: r[i] for name, r in rows.items()}, shapes))
+            samples.append(_rrd_sample(row, shapes))
         except (ValueError, TypeError, IndexError) as err:
             return samples, f"its sample {i} is malformed ({err})"
     return samples, gap
+
+
+def _values_crc32(row: dict, fields_: dict) -> float:
+    """The CRC-32 of one step's /data values as the recorder made it: the fields in ``Sample``'s order."""
+    values = [math.nan if x is None else x for name in fields_ if name != "crc32" for x in (row[name] or ())]
+    return integrity.values_crc32([values])[0]
 
 
 def _rrd_sample(row: dict, shapes: dict) -> Sample:
@@ -476,14 +510,21 @@ def _rrd_sample(row: dict, shapes: dict) -> Sample:
     return Sample(**kw)
 
 
-def _rrd_events(store) -> list:
+def _rrd_events(store) -> tuple:
+    """(the events, "" or the first one that fails its checksum: it and those after it are dropped)."""
     out = []
     for chunk in store.stream():
         if str(chunk.entity_path) != C.E_EVENTS or chunk.is_static:
             continue
         rb = chunk.to_record_batch()
         one = lambda v: v[0] if isinstance(v, list) else v  # noqa: E731
-        for t, kind, detail in zip(*(rb.column(n).to_pylist() for n in ("t_s", "kind", "detail"))):
-            out.append(Event(float(one(t)), one(kind), one(detail) or ""))
-    out.sort(key=lambda e: e.t)
-    return out
+        names = ("t_s", "kind", "detail", "crc32") if "crc32" in rb.schema.names else ("t_s", "kind", "detail")
+        for t, kind, detail, *crc in zip(*(rb.column(n).to_pylist() for n in names)):
+            out.append((Event(float(one(t)), one(kind), one(detail) or ""), crc))
+    out.sort(key=lambda ec: ec[0].t)
+    for i, (e, crc) in enumerate(out):
+        if crc and not _crc_holds(crc[0], [e.t, e.kind, e.detail]):
+            return [
+                e for e, _ in out[:i]
+            ], f"its event {i} fails its checksum: it and {len(out) - i - 1} after it are dropped"
+    return [e for e, _ in out], ""

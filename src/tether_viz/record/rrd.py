@@ -47,6 +47,7 @@ import rerun as rr
 from tether_viz.graphics import globe
 from tether_viz.graphics.palette import link_rgb
 from tether_viz.record import channels as C
+from tether_viz.record import integrity
 from tether_viz.record.columns import Buffer, length
 from tether_viz.record.live import RERUN_SPAWN_PORT, say
 from tether_viz.record.rrd_blueprint import SERIES_RGB, SERIES_WIDTH, blueprint
@@ -242,6 +243,7 @@ class RerunRecorder:
         rec.send_recording_name(f"tether_viz {scenario.name}")
         rec.send_property(C.METADATA_NAME, rr.AnyValues(**meta))
         rec.log(C.E_META, rr.AnyValues(**meta), static=True)
+        rec.log(C.E_DATA, rr.AnyValues(metadata_crc32=integrity.text_crc32(integrity.non_empty(meta))), static=True)
         rec.log(
             C.E_META + "/scenario",
             rr.TextDocument(scenario.text or json.dumps(C.scenario_doc(scenario), indent=2), media_type="text/plain"),
@@ -327,7 +329,7 @@ class RerunRecorder:
                 f"{e.kind}: {e.detail}" if e.detail else e.kind,
                 level="WARN" if e.kind in ("tether_break", "tether_cut", "end") else "INFO",
             ),
-            rr.AnyValues(t_s=e.t, kind=e.kind, detail=e.detail),
+            rr.AnyValues(t_s=e.t, kind=e.kind, detail=e.detail, crc32=integrity.text_crc32([e.t, e.kind, e.detail])),
         )
         self.rec.reset_time()
 
@@ -344,7 +346,12 @@ class RerunRecorder:
             )
         summary = C.summary_message(result)
         self.rec.log(C.E_SUMMARY, rr.TextDocument(json.dumps(summary, indent=2), media_type="text/plain"), static=True)
-        self.rec.log(C.E_SUMMARY, rr.AnyValues(complete="true", summary_json=json.dumps(summary)), static=True)
+        text = json.dumps(summary)
+        self.rec.log(
+            C.E_SUMMARY,
+            rr.AnyValues(complete="true", summary_json=text, summary_crc32=integrity.text_crc32(text)),
+            static=True,
+        )
         self._flush()
 
     def close(self):
@@ -438,8 +445,10 @@ class RerunRecorder:
 
         # exact copies of every Sample field (shapes recorded once, for the reader)
         phase = np.where(c["phase"] == C.PHASES[1], 1.0, 0.0)
-        for name in SERIES:
-            cols(f"{C.E_DATA}/{name}", phase if name == "phase" else c[name].reshape(n, -1))
+        exact = [np.asarray(phase if name == "phase" else c[name], float).reshape(n, -1) for name in SERIES]
+        for name, values in zip(SERIES, exact):
+            cols(f"{C.E_DATA}/{name}", values)
+        cols(C.E_DATA_CRC, integrity.values_crc32(np.concatenate(exact, axis=1)))  # found by the reader if altered
         if self.n_sent == n:
             shapes = {name: list(c[name].shape[1:]) for name in SERIES if name != "phase"}
             rec.log(C.E_DATA, rr.AnyValues(shapes_json=json.dumps(shapes)), static=True)
