@@ -248,3 +248,22 @@ def test_a_journal_record_that_does_not_fit_is_cut_off_whole(tmp_path):
     journal = ds._whole_line_journal(path)
     journal.append_logs([{"op_code": 0, "record": "resumed"}])
     assert [log["record"] for log in journal.read_logs(0)] == [*records, "resumed"]
+
+
+# ------------------------------------------------------------------------------------------ an export
+
+
+@pytest.mark.parametrize("out", ["x.html", "x.czml"])
+def test_an_export_that_fills_the_disk_says_so_and_keeps_the_old_file(tmp_path, out):
+    """exit 1 naming the file (as a run); the file is the one it replaces, whole, never a part of the new one."""
+    d = files(tmp_path)
+    simulate(load_scenario(d / "base.toml"), [McapRecorder(d / "r.mcap")])
+    (d / out).write_text("the export before")
+    flag = "--html" if out.endswith(".html") else "--czml"
+    proc = cli(["export", "r.mcap", flag, out, "-q"], d, 1000)
+    assert_clean_failure(proc, out, "File too large")
+    assert (d / out).read_text() == "the export before"
+    assert sorted(p.name for p in d.iterdir()) == ["base.toml", "d.toml", "g.toml", "r.mcap", "s.toml", out]
+    proc = cli(["export", "r.mcap", flag, out, "-q"], d)  # room again
+    assert proc.returncode == 0, proc.stderr
+    assert (d / out).stat().st_size > 1000

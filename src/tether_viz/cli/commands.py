@@ -411,16 +411,22 @@ def cmd_export(args) -> int:
                 duration_s=args.duration,
             )
         elif args.viser:
-            from tether_viz.view.export import record
+            from tether_viz.view.export import record, write_viser
 
-            Path(args.viser).write_bytes(
-                record(build_frames(result), mode=args.camera, scale=args.tether_scale, duration_s=args.duration)
+            write_viser(
+                record(build_frames(result), mode=args.camera, scale=args.tether_scale, duration_s=args.duration),
+                args.viser,
             )
     except (_ViewInputError, FramesError, ViewerError) as err:
         print(f"tether-viz export: error: {err}", file=sys.stderr)
         return 2
-    except OSError as err:
-        print(f"tether-viz export: error: cannot write the output: {err}", file=sys.stderr)
+    except OSError as err:  # a full disk: exit 1, as run; a folder that cannot be made or written: bad input
+        from tether_viz.record.process import NO_ROOM
+
+        if err.errno in NO_ROOM:
+            print(f"tether-viz: could not write {err.filename}: {err.strerror}", file=sys.stderr)
+            return 1
+        print(f"tether-viz export: error: cannot write {err.filename or 'the output'}: {err.strerror}", file=sys.stderr)
         return 2
     for out in (args.html, args.viser, args.czml):
         if out:

@@ -46,7 +46,8 @@ from tether_viz.studies.batch import (
     run_jobs,
     untethered_twin,
 )
-from tether_viz.studies.tables import LineLog, replacing, write_csv
+from tether_viz.record.whole_file import replacing
+from tether_viz.studies.tables import LineLog, write_csv
 
 DESIGN_KEYS = {"name", "description", "base", "trials", "seed", "sampler", "population", "fixed", "variables"}
 DESIGN_KEYS |= {"objectives", "constraints"}

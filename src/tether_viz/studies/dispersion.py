@@ -40,6 +40,7 @@ import numpy as np
 from tether_viz.studies import dispersion_plots
 from tether_viz.studies import plots
 from tether_viz.studies import tables
+from tether_viz.record.whole_file import replacing
 from tether_viz.studies.batch import Job, Outcome, dotted_keys, run_job, run_jobs, untethered_twin
 from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario, toml_key
 from tether_viz.scenario.keys import SCHEMA, all_keys
@@ -368,7 +369,7 @@ def run_dispersion(
     _check_resume(out_dir, resume, meta)
     if not resume or not log_path.exists():
         log_path.unlink(missing_ok=True)
-    with tables.replacing(meta_path) as f:  # whole or not at all: a resume reads it
+    with replacing(meta_path) as f:  # whole or not at all: a resume reads it
         f.write(json.dumps(meta, indent=1, default=str).encode("utf-8"))
     done = tables.read_log(log_path, columns)
     todo = [k for k in range(disp.samples) if k not in done]

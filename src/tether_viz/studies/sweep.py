@@ -52,7 +52,8 @@ from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario, tom
 from tether_viz.scenario.keys import all_keys
 from tether_viz.scenario.text import label_problem
 from tether_viz.studies.stats import ensemble_row
-from tether_viz.studies.tables import LineLog, replacing, whole_lines, write_csv
+from tether_viz.record.whole_file import replacing
+from tether_viz.studies.tables import LineLog, whole_lines, write_csv
 
 STUDY_KEYS = {"base", "name", "description", "equivalents", "unbreakable", "sweep"}
 CASE_LOG, META = "cases.jsonl", "study.json"

@@ -14,6 +14,8 @@ import math
 import os
 from pathlib import Path
 
+from tether_viz.record.whole_file import replacing
+
 
 class TableError(ValueError):
     """A table that cannot be written, or a log that does not belong to the table being resumed."""
@@ -24,22 +26,6 @@ def cell(value):
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return ""
     return value
-
-
-@contextlib.contextmanager
-def replacing(path):
-    """A binary file to write in place of ``path``: a temporary file beside it, renamed over ``path`` when the
-    block ends, so that ``path`` is the old file or the whole new one, never a part. An OSError names ``path``."""
-    path = Path(path)
-    partial = path.with_name(f".{path.name}.partial")
-    try:
-        with open(partial, "wb") as f:
-            yield f
-        os.replace(partial, path)
-    except OSError as err:
-        raise OSError(err.errno, err.strerror, str(path)) from None
-    finally:
-        partial.unlink(missing_ok=True)
 
 
 def csv_text(rows: list[dict], columns, header: bool = True) -> str:

@@ -31,6 +31,7 @@ from czml3.properties import Path as TrailPath
 from czml3.types import TimeInterval, TimeIntervalCollection
 
 from tether_viz.graphics.palette import legend, temperature_rgb
+from tether_viz.record.whole_file import replacing
 
 MAX_SAMPLES = 2000
 CLOCK_MULTIPLIER = 60.0
@@ -208,5 +209,7 @@ def write_czml(result, path, max_samples: int = MAX_SAMPLES) -> Path:
     """Write the run's CZML document (see the module docstring) to path (compact JSON); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    czml_document(result, max_samples).save(path, indent=None)
+    text = czml_document(result, max_samples).model_dump_json(exclude_none=True, indent=None)  # as Document.save
+    with replacing(path) as f:  # whole or not at all
+        f.write(text.encode("utf-8"))
     return path

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tether_viz.record.whole_file import replacing
 from tether_viz.view.replay_panel import frame_call, panel_data, panel_html
 from tether_viz.view.scene import Frames, build_frames, decimate_index
 
@@ -116,7 +117,14 @@ def export_html(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     panel = panel_html(panel_data(frames, replay_index(frames), scale=scale))
-    path.write_text(embed(data, title=f"tether_viz — {frames.name}", body_extra=panel), encoding="utf-8")
+    with replacing(path) as f:  # whole or not at all
+        f.write(embed(data, title=f"tether_viz — {frames.name}", body_extra=panel).encode("utf-8"))
     if viser_path is not None:
-        Path(viser_path).write_bytes(data)
+        write_viser(data, viser_path)
     return path
+
+
+def write_viser(data: bytes, path):
+    """Write a .viser scene recording (viser's serialized playback), whole or not at all."""
+    with replacing(path) as f:
+        f.write(data)
