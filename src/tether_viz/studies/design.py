@@ -368,12 +368,43 @@ def _study(design: Design, out_dir: Path, resume: bool):
         sampler = optuna.samplers.NSGAIISampler(population_size=design.population, seed=design.seed)
     else:
         sampler = optuna.samplers.TPESampler(seed=design.seed, multivariate=True, n_startup_trials=design.population)
-    return optuna.create_study(
-        study_name=design.name,
-        storage=JournalStorage(_whole_line_journal(journal)),
-        directions=[d for _, d in design.objectives],
-        sampler=sampler,
-        load_if_exists=True,
+    backend = _whole_line_journal(journal)
+    try:  # Optuna replays the journal's records here
+        study = optuna.create_study(
+            study_name=design.name,
+            storage=JournalStorage(backend),
+            directions=[d for _, d in design.objectives],
+            sampler=sampler,
+            load_if_exists=True,
+        )
+    except (ValueError, KeyError, TypeError, IndexError, AttributeError) as err:
+        raise DesignError(_damaged_journal(journal, err)) from None
+    keys = {v.key for v in design.variables}
+    for t in study.get_trials(deepcopy=False):  # records that replay but do not fit this design
+        if not set(t.params) <= keys or _status(t) == "ok" and (set(t.params) != keys or "metrics" not in t.user_attrs):
+            raise DesignError(
+                f"{journal}: the search's journal is damaged: its trial {t.number} does not fit the design "
+                f"(variables {sorted(t.params)}); start afresh with another --out (or delete the folder)"
+            )
+    return study
+
+
+def _damaged_journal(journal: Path, err: Exception) -> str:
+    """Why a journal Optuna cannot replay is refused: its first record that is not JSON, else Optuna's error."""
+
+    def is_json(line: bytes) -> bool:
+        try:
+            json.loads(line)
+        except ValueError:
+            return False
+        return True
+
+    lines = journal.read_bytes().splitlines()
+    i = next((k for k, line in enumerate(lines, start=1) if not is_json(line)), None)
+    where = f"its record {i} is not JSON" if i else f"its records do not replay ({type(err).__name__}: {err})"
+    return (
+        f"{journal}: the search's journal is damaged: {where}; its trials cannot be read back: start afresh with "
+        "another --out (or delete the folder)"
     )
 
 
@@ -397,10 +428,21 @@ def _whole_line_journal(path: Path):
     return WholeLineJournal(str(path))
 
 
+def _status(trial) -> str:
+    """A trial's outcome: "ok" (told complete), "failed" (told failed, with its reason) or "interrupted" (cut off
+    before it was told, or told failed when a resumed search runs it again)."""
+    from optuna.trial import TrialState
+
+    status = trial.user_attrs.get("status")
+    if (status, trial.state) in (("ok", TrialState.COMPLETE), ("failed", TrialState.FAIL)):
+        return status
+    return "interrupted"
+
+
 def _row(design: Design, trial) -> dict:
     row = {"trial": trial.number, **trial.params, **trial.user_attrs.get("metrics", {})}
     row["repeat_of"] = trial.user_attrs.get("repeat_of")
-    row["status"] = trial.user_attrs.get("status", "interrupted")  # no status: cut off in flight
+    row["status"] = _status(trial)
     row["feasible"] = trial.user_attrs.get("feasible")
     return row
 
@@ -434,14 +476,12 @@ def run_design(
     ran = 0
 
     def finished():
-        return sum(t.user_attrs.get("status") in ("ok", "failed") for t in study.get_trials(deepcopy=False))
+        return sum(_status(t) in ("ok", "failed") for t in study.get_trials(deepcopy=False))
 
     while (left := design.trials - finished()) > 0:
         trials = [study.ask(distributions) for _ in range(min(batch, left))]
         jobs, pending = [], {}
-        seen = {
-            _params_key(t.params): t for t in study.get_trials(deepcopy=False) if t.user_attrs.get("status") == "ok"
-        }
+        seen = {_params_key(t.params): t for t in study.get_trials(deepcopy=False) if _status(t) == "ok"}
         for trial in trials:
             old = seen.get(_params_key(trial.params))
             if old is not None:  # the sampler proposed a design already run: its numbers, not a new run
