@@ -289,24 +289,14 @@ def test_a_damaged_journal_resumes_or_is_refused_naming_it(small_search, tmp_pat
     import random
     import shutil
 
+    from fault_support import DAMAGES, damage
+
     design, run, tmp = small_search
     good = (tmp / "out" / ds.JOURNAL).read_bytes()
     rng = random.Random(2026_12_22)
     outcomes = {"read": 0, "refused": 0}
     for i in range(60):
-        kind = ["flip", "cut", "repeat", "garbage"][i % 4]
-        b = bytearray(good)
-        if kind == "flip":
-            for _ in range(rng.randint(1, 3)):
-                b[rng.randrange(len(b))] ^= 1 << rng.randrange(8)
-        elif kind == "cut":
-            b = b[: rng.randrange(len(b))]
-        elif kind == "repeat":
-            at, start = rng.randrange(len(b)), rng.randrange(len(b))
-            b[at:at] = b[start : start + rng.randint(1, 400)]
-        else:
-            at = good.rfind(b"\n", 0, rng.randrange(len(good))) + 1
-            b[at:at] = b"{not json\n"
+        b = damage(good, DAMAGES[i % 4], rng)
         out = tmp_path / f"d{i}"
         shutil.copytree(tmp / "out", out)
         (out / ds.JOURNAL).write_bytes(bytes(b))

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fault_support import SHORT_BASE
 from mcap.reader import make_reader
 
 from tether_viz.cli import main
@@ -30,20 +31,6 @@ from tether_viz.studies import design as ds
 from tether_viz.studies import dispersion as dp
 from tether_viz.studies import sweep, tables
 
-BASE = """
-name = "short"
-[tether]
-length_km = 20.0
-diameter_mm = 1.0
-links = 2
-[release]
-altitude_km = 120.0
-speed_m_s = 7600.0
-flight_path_angle_deg = -1.5
-[run]
-end_altitude_km = 60.0
-output_step_s = 5.0
-"""
 DISPERSION = """
 base = "base.toml"
 samples = 6
@@ -69,7 +56,7 @@ CLI_TIMEOUT_S = 120  # a run here takes about 5 s; before the fix a full .rrd hu
 
 
 def files(tmp_path) -> Path:
-    for name, text in (("base.toml", BASE), ("d.toml", DISPERSION), ("s.toml", STUDY), ("g.toml", DESIGN)):
+    for name, text in (("base.toml", SHORT_BASE), ("d.toml", DISPERSION), ("s.toml", STUDY), ("g.toml", DESIGN)):
         (tmp_path / name).write_text(text)
     return tmp_path
 

@@ -12,6 +12,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+from fault_support import SHORT_BASE
 
 from tether_viz.studies import dispersion as dp
 from tether_viz.studies import executor, tables
@@ -19,19 +20,6 @@ from tether_viz.studies.executor import SchedulerLost, run_tasks
 
 pytest.importorskip("dask.distributed")
 
-BASE = """
-[tether]
-length_km = 20.0
-diameter_mm = 1.0
-links = 2
-[release]
-altitude_km = 120.0
-speed_m_s = 7600.0
-flight_path_angle_deg = -1.5
-[run]
-end_altitude_km = 60.0
-output_step_s = 5.0
-"""
 DISPERSION = """
 base = "base.toml"
 samples = 8
@@ -73,7 +61,7 @@ def cluster():
 
 
 def test_a_scheduler_killed_mid_dispersion_is_a_clear_error_and_resume_completes_the_table(tmp_path):
-    (tmp_path / "base.toml").write_text(BASE)
+    (tmp_path / "base.toml").write_text(SHORT_BASE)
     (tmp_path / "d.toml").write_text(DISPERSION)
     disp = dp.load_dispersion(tmp_path / "d.toml")
     log = tmp_path / "out" / "samples.csv"

@@ -3,6 +3,7 @@ the options: ``cli.parser``)."""
 
 import os
 import sys
+import warnings
 
 from tether_viz.cli.commands import RecorderPathError, cmd_run, recorder_process
 from tether_viz.cli.parser import build_parser
@@ -36,7 +37,9 @@ def _call(args) -> int:
     from tether_viz.scenario.case import ScenarioError
 
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            return args.func(args)
     except RecorderPathError as err:
         print(f"tether-viz: error: {err}", file=sys.stderr)
         return 2
@@ -57,3 +60,13 @@ def _call(args) -> int:
             raise
         print(f"tether-viz: could not write {err.filename}: {err.strerror}", file=sys.stderr)
         return 1
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings meant for the user (a damaged log's rows dropped) as one line; others as Python shows them."""
+    from tether_viz.studies.tables import DamagedLogWarning
+
+    if issubclass(category, DamagedLogWarning):
+        print(f"tether-viz: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))

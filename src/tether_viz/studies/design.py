@@ -47,7 +47,7 @@ from tether_viz.studies.batch import (
     untethered_twin,
 )
 from tether_viz.record.whole_file import replacing
-from tether_viz.studies.tables import LineLog, write_csv
+from tether_viz.studies.tables import LineLog, dropped, json_item, json_line, whole_lines, write_csv
 
 DESIGN_KEYS = {"name", "description", "base", "trials", "seed", "sampler", "population", "fixed", "variables"}
 DESIGN_KEYS |= {"objectives", "constraints"}
@@ -576,13 +576,14 @@ class _TwinCache:
     def __init__(self, out_dir: Path):
         self.path = out_dir / "twins.jsonl"
         self.summaries = {}
-        if self.path.exists():
-            for line in self.path.read_text(encoding="utf-8").splitlines():
-                try:
-                    item = json.loads(line)
-                except json.JSONDecodeError:  # a line cut short by a killed search
-                    continue
+        bad = []
+        for n, line in enumerate(whole_lines(self.path), start=1):
+            item = json_item(line)
+            try:
                 self.summaries[item["key"]] = Summary.from_mapping(item["summary"])
+            except (TypeError, KeyError, AttributeError, ValueError):  # failing its checksum: the twin runs again
+                bad.append(n)
+        dropped(self.path, "lines", bad)
 
     def __contains__(self, key):
         return key in self.summaries
@@ -594,7 +595,7 @@ class _TwinCache:
         if outcome.ok:
             self.summaries[key] = outcome.summary
             with LineLog(self.path) as log:
-                log.write(json.dumps({"key": key, "summary": outcome.summary.to_json()}) + "\n")
+                log.write(json_line({"key": key, "summary": outcome.summary.to_json()}))
 
 
 def write_outputs(design: Design, study, out_dir: Path, figures: bool = True) -> tuple[list, list]:

@@ -371,7 +371,7 @@ def run_dispersion(
         log_path.unlink(missing_ok=True)
     with replacing(meta_path) as f:  # whole or not at all: a resume reads it
         f.write(json.dumps(meta, indent=1, default=str).encode("utf-8"))
-    done = tables.read_log(log_path, columns)
+    done = tables.read_log(log_path, columns, heal=True)
     todo = [k for k in range(disp.samples) if k not in done]
     values = dict(zip(todo, sample_values(disp.inputs, disp.seed, disp.samples, todo)))
     roles = 2 if disp.twins else 1

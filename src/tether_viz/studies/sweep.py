@@ -53,7 +53,7 @@ from tether_viz.scenario.keys import all_keys
 from tether_viz.scenario.text import label_problem
 from tether_viz.studies.stats import ensemble_row
 from tether_viz.record.whole_file import replacing
-from tether_viz.studies.tables import LineLog, whole_lines, write_csv
+from tether_viz.studies.tables import LineLog, dropped, json_item, json_line, whole_lines, write_csv
 
 STUDY_KEYS = {"base", "name", "description", "equivalents", "unbreakable", "sweep"}
 CASE_LOG, META = "cases.jsonl", "study.json"
@@ -196,7 +196,7 @@ def run_study(
             if len(arrived[o.index]) == runs[o.index]:
                 row, curves = finished[o.index] = _case(study, o.index, arrived.pop(o.index))
                 line = {"case": o.index, "row": row, "curves": curves}
-                log.write(json.dumps(line, default=lambda v: v.tolist()) + "\n")  # numpy values as numbers
+                log.write(json_line(line, default=lambda v: v.tolist()))  # numpy values as numbers
 
         run_jobs(jobs, workers=workers, scheduler=scheduler, progress=progress, on_outcome=on_outcome, desc=study.name)
     rows = [finished[i][0] for i in range(len(study.cases))]
@@ -235,11 +235,19 @@ def _finished_cases(study: Study, out_dir: Path) -> dict:
         for key, value in json.loads(json.dumps(_fingerprint(study), default=str)).items():
             if old.get(key) != value:
                 raise StudyError(f"{out_dir}: cannot resume: the study's {key} differs from the one that wrote it")
-    finished = {}
-    for line in whole_lines(out_dir / CASE_LOG):
-        item = json.loads(line)
-        curves = tuple(None if c is None else {k: np.asarray(v) for k, v in c.items()} for c in item["curves"])
-        finished[item["case"]] = (item["row"], curves)
+    finished, bad, kept = {}, [], []
+    for n, line in enumerate(whole_lines(out_dir / CASE_LOG), start=1):
+        item = json_item(line)
+        try:
+            curves = tuple(None if c is None else {k: np.asarray(v) for k, v in c.items()} for c in item["curves"])
+            finished[item["case"]] = (item["row"], curves)
+            kept.append(line + "\n")
+        except (TypeError, KeyError, AttributeError):  # not a line of this log, or failing its checksum
+            bad.append(n)
+    dropped(out_dir / CASE_LOG, "lines", bad)
+    if bad:  # the log without them, so that the cases appended next follow whole lines
+        with replacing(out_dir / CASE_LOG) as f:
+            f.write("".join(kept).encode("utf-8"))
     return finished
 
 

@@ -3,15 +3,20 @@
 A missing value (None, or NaN) is an empty cell. The log (``RowLog``, over ``LineLog``) appends each row whole as
 it arrives, so a killed run keeps every finished row, and a write that fails (a full disk) is cut off again, so it
 leaves no part of a row; ``read_log`` reads the rows back keyed by their id column, dropping a last line cut short
-(a kill mid-write). A whole file (a table, a folder's description) is written ``replacing`` the old one only once
-it is complete. A failed write raises an OSError that names the file.
+(a kill mid-write). Each row of a log carries the CRC-32 of its cells (``LOG_CRC``, the last column; ``json_line``
+for a log of JSON lines), so a row damaged on disk is found and dropped with a ``DamagedLogWarning``: it runs
+again, and the resumed table is the uninterrupted one. A whole file (a table, a folder's description) is written
+``replacing`` the old one only once it is complete. A failed write raises an OSError that names the file.
 """
 
 import contextlib
 import csv
 import io
+import json
 import math
 import os
+import warnings
+import zlib
 from pathlib import Path
 
 from tether_viz.record.whole_file import replacing
@@ -19,6 +24,47 @@ from tether_viz.record.whole_file import replacing
 
 class TableError(ValueError):
     """A table that cannot be written, or a log that does not belong to the table being resumed."""
+
+
+class DamagedLogWarning(UserWarning):
+    """Rows of a log that fail their checksum or cannot be read: dropped, so that they run again."""
+
+
+LOG_CRC = "crc32"
+"""A log's last column: the CRC-32 of the row's other cells (``cells_crc32``)."""
+
+
+def cells_crc32(cells) -> str:
+    """The CRC-32 of a row's cells as CSV writes them (``str`` of each, an empty cell for None)."""
+    return str(zlib.crc32("\x1f".join("" if c is None else str(c) for c in cells).encode("utf-8")))
+
+
+def json_line(item: dict, default=None) -> str:
+    """``item`` as a line of JSON with the CRC-32 of its text as its last key, ``LOG_CRC`` (``json_item`` reads it)."""
+    text = json.dumps(item, default=default)
+    return json.dumps({**json.loads(text), LOG_CRC: zlib.crc32(text.encode("utf-8"))}) + "\n"
+
+
+def json_item(line: str) -> dict | None:
+    """The item of a ``json_line``, or None if the line is not one or fails its checksum."""
+    try:
+        item = json.loads(line)
+        crc = item.pop(LOG_CRC)
+    except (ValueError, TypeError, KeyError, AttributeError):
+        return None
+    return item if crc == zlib.crc32(json.dumps(item).encode("utf-8")) else None
+
+
+def dropped(path, what: str, bad: list):
+    """Warn that ``bad`` (their numbers) of a log's ``what`` are damaged and dropped."""
+    if bad:
+        shown = ", ".join(map(str, bad[:10])) + (", ..." if len(bad) > 10 else "")
+        warnings.warn(
+            f"{path}: {len(bad)} damaged {what} dropped ({what} {shown}: not whole, or failing their checksum); "
+            "they run again",
+            DamagedLogWarning,
+            stacklevel=3,
+        )
 
 
 def cell(value):
@@ -82,10 +128,11 @@ class RowLog(LineLog):
         super().__init__(path)
         self.columns = list(columns)
         if new:
-            self.write(csv_text([], self.columns))
+            self.write(csv_text([], [*self.columns, LOG_CRC]))
 
     def append(self, row: dict):
-        self.write(csv_text([row], self.columns, header=False))
+        crc = cells_crc32(cell(row.get(k)) for k in self.columns)
+        self.write(csv_text([{**row, LOG_CRC: crc}], [*self.columns, LOG_CRC], header=False))
 
 
 def whole_lines(path) -> list[str]:
@@ -98,25 +145,37 @@ def whole_lines(path) -> list[str]:
     if raw and not raw.endswith(b"\n"):
         raw = raw[: raw.rfind(b"\n") + 1]
         os.truncate(path, len(raw))
-    return raw.decode("utf-8").splitlines()
+    return raw.decode("utf-8", errors="replace").splitlines()  # a damaged byte fails its row's checksum
 
 
-def read_log(path, columns=None, key: str = "sample") -> dict:
-    """The rows of a log: {int(row[key]): row of strings}. A last line cut short (a run killed while
-    writing it) is dropped from the file (``whole_lines``); a header unlike ``columns`` is a TableError."""
+def read_log(path, columns=None, key: str = "sample", heal: bool = False) -> dict:
+    """The rows of a log: {int(row[key]): row of strings}. A last line cut short (a run killed while writing it) is
+    dropped from the file (``whole_lines``); a row that fails its checksum is dropped with a DamagedLogWarning (and,
+    with ``heal``, the log rewritten without it, so that the rows appended next follow whole ones); a header unlike
+    ``columns`` is damage, and without ``columns`` one that is not a log's is a TableError."""
     path = Path(path)
     rows = list(csv.reader(whole_lines(path)))
     if not rows:
         return {}
-    header = rows[0]
-    if columns is not None and header != list(columns):
+    header, bad = rows[0], []
+    if columns is not None and header != [*columns, LOG_CRC]:  # the folder's description vouches for the columns
+        header, bad = [*columns, LOG_CRC], [0]
+    elif header[-1:] != [LOG_CRC]:
         raise TableError(f"{path}: its columns do not match the ones expected here (the output of another run?)")
-    out = {}
-    for line in rows[1:]:
-        if len(line) != len(header):
-            continue
-        row = dict(zip(header, line))
-        out[int(row[key])] = row
+    out, kept = {}, []
+    for n, line in enumerate(rows[1:], start=1):
+        row = dict(zip(header[:-1], line[:-1]))
+        try:
+            if len(line) != len(header) or line[-1] != cells_crc32(line[:-1]):
+                raise ValueError
+            out[int(row[key])] = row
+            kept.append(dict(zip(header, line)))
+        except (KeyError, ValueError):
+            bad.append(n)
+    dropped(path, "rows", bad)
+    if bad and heal:
+        with replacing(path) as f:
+            f.write(csv_text(kept, header).encode("utf-8"))
     return out
 
 
