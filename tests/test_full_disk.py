@@ -28,6 +28,7 @@ from tether_viz.record.readback import load_recording
 from tether_viz.run.simulation import simulate
 from tether_viz.scenario.case import load_scenario
 from tether_viz.studies import design as ds
+from tether_viz.studies import design_journal
 from tether_viz.studies import dispersion as dp
 from tether_viz.studies import sweep, tables
 
@@ -204,10 +205,10 @@ def test_a_design_search_stopped_by_a_full_disk_resumes_its_budget_without_repea
 JOURNAL_SCRIPT = """
 import resource, signal, sys
 from pathlib import Path
-from tether_viz.studies import design as ds
+from tether_viz.studies import design_journal
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[2]), int(sys.argv[2])))
-journal = ds._whole_line_journal(Path(sys.argv[1]))
+journal = design_journal.whole_line_journal(Path(sys.argv[1]))
 for i in range(1000):
     try:
         journal.append_logs([{"op_code": 0, "worker_id": "w", "study_name": "s", "record": i, "pad": "x" * 90}])
@@ -226,13 +227,13 @@ def test_a_journal_record_that_does_not_fit_is_cut_off_whole(tmp_path):
     assert proc.returncode == 0 and name == str(path) and reason.strip() == "File too large", proc.stderr
     data = path.read_bytes()
     assert 0 < len(data) <= 1000 and data.endswith(b"\n")
-    journal = ds._whole_line_journal(path)  # room again: the journal reads, and takes more records
+    journal = design_journal.whole_line_journal(path)  # room again: the journal reads, and takes more records
     journal.append_logs([{"op_code": 0, "record": "after"}])
     records = [log["record"] for log in journal.read_logs(0)]
     assert records == [*range(int(written)), "after"]
     with open(path, "ab") as f:  # a kill mid-record leaves part of one: cut off when the journal is opened
         f.write(b'{"op_code":0,"rec')
-    journal = ds._whole_line_journal(path)
+    journal = design_journal.whole_line_journal(path)
     journal.append_logs([{"op_code": 0, "record": "resumed"}])
     assert [log["record"] for log in journal.read_logs(0)] == [*records, "resumed"]
 

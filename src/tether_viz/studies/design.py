@@ -47,6 +47,7 @@ from tether_viz.studies.batch import (
     untethered_twin,
 )
 from tether_viz.record.whole_file import replacing
+from tether_viz.studies.design_journal import damaged_journal, trial_status, whole_line_journal
 from tether_viz.studies.tables import LineLog, dropped, json_item, json_line, whole_lines, write_csv
 
 DESIGN_KEYS = {"name", "description", "base", "trials", "seed", "sampler", "population", "fixed", "variables"}
@@ -368,7 +369,7 @@ def _study(design: Design, out_dir: Path, resume: bool):
         sampler = optuna.samplers.NSGAIISampler(population_size=design.population, seed=design.seed)
     else:
         sampler = optuna.samplers.TPESampler(seed=design.seed, multivariate=True, n_startup_trials=design.population)
-    backend = _whole_line_journal(journal)
+    backend = whole_line_journal(journal)
     try:  # Optuna replays the journal's records here
         study = optuna.create_study(
             study_name=design.name,
@@ -378,10 +379,14 @@ def _study(design: Design, out_dir: Path, resume: bool):
             load_if_exists=True,
         )
     except (ValueError, KeyError, TypeError, IndexError, AttributeError) as err:
-        raise DesignError(_damaged_journal(journal, err)) from None
+        raise DesignError(damaged_journal(journal, err)) from None
     keys = {v.key for v in design.variables}
     for t in study.get_trials(deepcopy=False):  # records that replay but do not fit this design
-        if not set(t.params) <= keys or _status(t) == "ok" and (set(t.params) != keys or "metrics" not in t.user_attrs):
+        if (
+            not set(t.params) <= keys
+            or trial_status(t) == "ok"
+            and (set(t.params) != keys or "metrics" not in t.user_attrs)
+        ):
             raise DesignError(
                 f"{journal}: the search's journal is damaged: its trial {t.number} does not fit the design "
                 f"(variables {sorted(t.params)}); start afresh with another --out (or delete the folder)"
@@ -389,60 +394,10 @@ def _study(design: Design, out_dir: Path, resume: bool):
     return study
 
 
-def _damaged_journal(journal: Path, err: Exception) -> str:
-    """Why a journal Optuna cannot replay is refused: its first record that is not JSON, else Optuna's error."""
-
-    def is_json(line: bytes) -> bool:
-        try:
-            json.loads(line)
-        except ValueError:
-            return False
-        return True
-
-    lines = journal.read_bytes().splitlines()
-    i = next((k for k, line in enumerate(lines, start=1) if not is_json(line)), None)
-    where = f"its record {i} is not JSON" if i else f"its records do not replay ({type(err).__name__}: {err})"
-    return (
-        f"{journal}: the search's journal is damaged: {where}; its trials cannot be read back: start afresh with "
-        "another --out (or delete the folder)"
-    )
-
-
-def _whole_line_journal(path: Path):
-    """Optuna's journal file, its records appended whole or not at all. Optuna's own backend leaves the part of a
-    record that fitted when a write fails (a full disk, a file-size limit, a kill), and the next record appended
-    after it makes the journal unreadable; here a failed append is cut off again, raised as an OSError naming the
-    journal, and a part record left by a kill is cut off when the journal is opened."""
-    from optuna.storages.journal import JournalFileBackend
-
-    class WholeLineJournal(JournalFileBackend):
-        def append_logs(self, logs: list) -> None:  # one writer: the search's own process (workers only run)
-            with LineLog(path) as log:
-                log.write("".join(json.dumps(entry, separators=(",", ":")) + "\n" for entry in logs))
-
-    if path.exists():
-        data = path.read_bytes()
-        if data and not data.endswith(b"\n"):
-            with open(path, "r+b") as f:
-                f.truncate(data.rfind(b"\n") + 1)
-    return WholeLineJournal(str(path))
-
-
-def _status(trial) -> str:
-    """A trial's outcome: "ok" (told complete), "failed" (told failed, with its reason) or "interrupted" (cut off
-    before it was told, or told failed when a resumed search runs it again)."""
-    from optuna.trial import TrialState
-
-    status = trial.user_attrs.get("status")
-    if (status, trial.state) in (("ok", TrialState.COMPLETE), ("failed", TrialState.FAIL)):
-        return status
-    return "interrupted"
-
-
 def _row(design: Design, trial) -> dict:
     row = {"trial": trial.number, **trial.params, **trial.user_attrs.get("metrics", {})}
     row["repeat_of"] = trial.user_attrs.get("repeat_of")
-    row["status"] = _status(trial)
+    row["status"] = trial_status(trial)
     row["feasible"] = trial.user_attrs.get("feasible")
     return row
 
@@ -476,12 +431,12 @@ def run_design(
     ran = 0
 
     def finished():
-        return sum(_status(t) in ("ok", "failed") for t in study.get_trials(deepcopy=False))
+        return sum(trial_status(t) in ("ok", "failed") for t in study.get_trials(deepcopy=False))
 
     while (left := design.trials - finished()) > 0:
         trials = [study.ask(distributions) for _ in range(min(batch, left))]
         jobs, pending = [], {}
-        seen = {_params_key(t.params): t for t in study.get_trials(deepcopy=False) if _status(t) == "ok"}
+        seen = {_params_key(t.params): t for t in study.get_trials(deepcopy=False) if trial_status(t) == "ok"}
         for trial in trials:
             old = seen.get(_params_key(trial.params))
             if old is not None:  # the sampler proposed a design already run: its numbers, not a new run
