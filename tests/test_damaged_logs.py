@@ -1,9 +1,11 @@
 """The logs a resumed study or dispersion reads back (cases.jsonl, samples.csv), damaged on disk: bytes flipped, a
 cut, a range repeated, a line of garbage. Each row carries the CRC-32 of its cells, so a damaged row is found,
-dropped with a warning and run again: the resumed table is the uninterrupted one, byte for byte."""
+dropped with a warning and run again: the resumed table is the uninterrupted one, byte for byte.
+``TETHER_VIZ_FUZZ_LONG=1`` tries each kind of damage ten times instead of twice."""
 
 import csv
 import io
+import os
 import random
 import shutil
 import warnings
@@ -25,6 +27,7 @@ twins = false
 """
 STUDY = 'base = "base.toml"\nequivalents = false\n[sweep]\n"tether.diameter_mm" = [1.0, 1.5]\n'
 SEED = 2026_12_22
+ROUNDS = 10 if os.environ.get("TETHER_VIZ_FUZZ_LONG") == "1" else 2  # each kind of damage, per log
 
 
 @pytest.fixture(scope="module")
@@ -60,12 +63,12 @@ def test_a_json_line_finds_a_changed_digit():
 
 @pytest.mark.parametrize("what", ["disperse", "study"])
 def test_a_damaged_log_resumes_to_the_uninterrupted_table(clean, tmp_path, what):
-    """Each kind of damage twice: --resume gives the clean table; the damage that drops rows is said."""
+    """Each kind of damage ROUNDS times: --resume gives the clean table; the damage that drops rows is said."""
     log = {"disperse": "samples.csv", "study": sweep.CASE_LOG}[what]
     good = (clean / what / log).read_bytes()
     rng = random.Random(f"{SEED}-{what}")
     said = 0
-    for i, kind in enumerate(DAMAGES * 2):
+    for i, kind in enumerate(DAMAGES * ROUNDS):
         out = tmp_path / f"{kind}{i}"
         shutil.copytree(clean / what, out)
         (out / log).write_bytes(damage(good, kind, rng))
@@ -84,7 +87,7 @@ def test_a_damaged_log_resumes_to_the_uninterrupted_table(clean, tmp_path, what)
         if kind == "garbage":
             assert notes
         assert (out / log).read_bytes().count(b"\n") == good.count(b"\n")  # healed: every row once, whole
-    assert said >= 4
+    assert said >= 2 * ROUNDS
 
 
 def test_the_command_line_says_what_it_dropped(clean, tmp_path, capsys):
