@@ -56,6 +56,7 @@ BAD = {
         '[variables]\n"tether.diameter_mm" = { low = 1.0, high = 500.0 }\n',
         "variables.tether.diameter_mm: 500.0 gives no valid scenario",
     ),
+    "fixed and searched": ('fixed = { "tether.diameter_mm" = 1.0 }\n', "fixed.tether.diameter_mm: is also a variable"),
     "a choice that is no material": (
         '[variables]\n"tether.material" = ["zylon", "unobtainium", "sic"]\n',
         "variables.tether.material: 'unobtainium' gives no valid scenario",

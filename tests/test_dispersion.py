@@ -117,6 +117,17 @@ def test_bad_dispersion_files_name_the_key(tmp_path, inputs, message):
         make(tmp_path, inputs=inputs)
 
 
+@pytest.mark.parametrize(
+    "seed, message", [(None, "seed: missing; "), (-1, "seed: must be a non-negative integer, got -1")]
+)
+def test_a_dispersion_without_a_usable_seed_says_so(tmp_path, seed, message):
+    (tmp_path / "base0.toml").write_text(BASE.format(links=0))
+    path = tmp_path / "d.toml"
+    path.write_text('base = "base0.toml"\nsamples = 2\n' + ("" if seed is None else f"seed = {seed}\n") + INPUTS)
+    with pytest.raises(dp.DispersionError, match=message):
+        dp.load_dispersion(path)
+
+
 def test_the_shipped_example_loads():
     d = dp.load_dispersion(ROOT / "scenarios" / "dispersions" / "paper_20km_1mm.toml")
     assert d.samples == 200 and d.twins and d.base.links == 4

@@ -212,6 +212,9 @@ def load_design(path: str | Path) -> Design:
     for key in [*fixed, *(v.key for v in variables)]:
         if key not in known:
             _fail(path, key, "not a scenario key (tether-viz keys lists them)")
+    for v in variables:
+        if v.key in fixed:
+            _fail(path, f"fixed.{v.key}", "is also a variable; a key is either fixed or searched over, not both")
     numeric = {f.name for f in Summary.__dataclass_fields__.values() if "float" in str(f.type) or "int" in str(f.type)}
     metrics = numeric | set(METRICS)
     objectives = tuple(dotted_keys(doc.get("objectives", {})).items())

@@ -263,7 +263,9 @@ def load_dispersion(path: str | Path) -> Dispersion:
         raise DispersionError(f"{path}: samples: must be a positive integer, got {samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise DispersionError(
-            f"{path}: seed: must be a non-negative integer (it makes the run reproducible), got {seed!r}"
+            f"{path}: seed: "
+            + ("missing" if seed is None else f"must be a non-negative integer, got {seed!r}")
+            + "; the seed makes the dispersion reproducible, e.g. seed = 1"
         )
     twins = doc.get("twins", False)
     if not isinstance(twins, bool):
