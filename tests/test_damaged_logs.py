@@ -1,7 +1,8 @@
 """The logs a resumed study or dispersion reads back (cases.jsonl, samples.csv), damaged on disk: bytes flipped, a
 cut, a range repeated, a line of garbage. Each row carries the CRC-32 of its cells, so a damaged row is found,
 dropped with a warning and run again: the resumed table is the uninterrupted one, byte for byte.
-``TETHER_VIZ_FUZZ_LONG=1`` tries each kind of damage ten times instead of twice."""
+``TETHER_VIZ_FUZZ_LONG=1`` tries each kind of damage ten times instead of twice. A folder another run is writing
+is refused, so that two runs never append to one log."""
 
 import csv
 import io
@@ -15,7 +16,7 @@ from fault_support import DAMAGES, SHORT_BASE, damage
 
 from tether_viz.cli import main
 from tether_viz.studies import dispersion as dp
-from tether_viz.studies import sweep, tables
+from tether_viz.studies import folder_lock, sweep, tables
 
 DISPERSION = """
 base = "base.toml"
@@ -101,3 +102,42 @@ def test_the_command_line_says_what_it_dropped(clean, tmp_path, capsys):
     assert f"tether-viz: warning: {out / 'samples.csv'}: 1 damaged rows dropped (rows 2: " in err
     assert "ran 1 samples; 3 were already done" in err
     assert (out / "table.csv").read_bytes() == (clean / "disperse" / "table.csv").read_bytes()
+
+
+@pytest.mark.parametrize("command", ["disperse", "study"])
+def test_a_folder_in_use_is_refused_and_freed_when_its_process_dies(clean, tmp_path, capsys, command):
+    """A second run into a folder another process is writing is refused (exit 2), not mixed into its logs; the lock
+    goes with the process that held it, however it ended (here SIGKILL)."""
+    import fcntl
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    out.mkdir()
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD, str(out / folder_lock.LOCK_NAME)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        spec = clean / {"disperse": "d.toml", "study": "s.toml"}[command]
+        assert main([command, str(spec), "--out", str(out), "--workers", "1", "-q"]) == 2
+        assert (
+            f"{out}: another tether-viz study, dispersion or design search is writing here" in capsys.readouterr().err
+        )
+        assert not (out / "table.csv").exists()
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    fd = os.open(out / folder_lock.LOCK_NAME, os.O_RDWR)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # free again: raises if not
+    os.close(fd)
+
+
+HOLD = """
+import fcntl, os, sys, time
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT)
+fcntl.flock(fd, fcntl.LOCK_EX)
+print("held", flush=True)
+time.sleep(600)
+"""

@@ -155,6 +155,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_study(args) -> int:
+    from tether_viz.studies.folder_lock import FolderBusy
     from tether_viz.studies.executor import ExecutorError, SchedulerLost
     from tether_viz.run.report import number_text
     from tether_viz.scenario.text import file_stem
@@ -174,7 +175,7 @@ def cmd_study(args) -> int:
             raise
         kept = f"{len(whole_lines(out / CASE_LOG))} of {len(study.cases)} cases are in {out / CASE_LOG}"
         return _stopped("study", err, kept)
-    except (StudyError, ExecutorError) as err:
+    except (StudyError, ExecutorError, FolderBusy) as err:
         print(f"tether-viz study: error: {err}", file=sys.stderr)
         return 2
     cols = [
@@ -205,6 +206,7 @@ def cmd_study(args) -> int:
 
 
 def cmd_disperse(args) -> int:
+    from tether_viz.studies.folder_lock import FolderBusy
     from tether_viz.studies.dispersion import DispersionError, load_dispersion, run_dispersion
     from tether_viz.studies.executor import ExecutorError, SchedulerLost
     from tether_viz.run.report import number_text
@@ -232,7 +234,7 @@ def cmd_disperse(args) -> int:
                 raise
             kept = f"{len(read_log(out / 'samples.csv'))} of {disp.samples} samples are in {out / 'samples.csv'}"
             return _stopped("disperse", err, kept)
-    except (DispersionError, TableError, ExecutorError) as err:
+    except (DispersionError, TableError, ExecutorError, FolderBusy) as err:
         print(f"tether-viz disperse: error: {err}", file=sys.stderr)
         return 2
     if args.resume:
@@ -258,6 +260,7 @@ def cmd_disperse(args) -> int:
 
 
 def cmd_design(args) -> int:
+    from tether_viz.studies.folder_lock import FolderBusy
     from tether_viz.scenario.text import file_stem
     from tether_viz.studies.design import DesignError, load_design, run_design
     from tether_viz.studies.executor import ExecutorError, SchedulerLost
@@ -279,7 +282,7 @@ def cmd_design(args) -> int:
             if isinstance(err, OSError) and not err.filename:
                 raise
             return _stopped("design", err, f"the finished trials are in {out / 'study.journal'}", "the budget")
-    except (DesignError, ExecutorError) as err:
+    except (DesignError, ExecutorError, FolderBusy) as err:
         print(f"tether-viz design: error: {err}", file=sys.stderr)
         return 2
     ok = [r for r in run.rows if r["status"] == "ok"]

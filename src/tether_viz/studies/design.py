@@ -37,6 +37,7 @@ from tether_viz.run.result import Summary
 from tether_viz.scenario.case import Scenario, ScenarioError, load_scenario, toml_key
 from tether_viz.scenario.keys import all_keys
 from tether_viz.scenario.text import MAX_NAME_CHARS, file_stem, label_problem
+from tether_viz.studies.folder_lock import one_at_a_time
 from tether_viz.studies.batch import (
     Job,
     Outcome,
@@ -405,6 +406,7 @@ def _row(design: Design, trial) -> dict:
     return row
 
 
+@one_at_a_time
 def run_design(
     design: Design,
     out_dir: str | Path,

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tether_viz.studies.folder_lock import one_at_a_time
 from tether_viz.studies import dispersion_plots
 from tether_viz.studies import plots
 from tether_viz.studies import tables
@@ -347,6 +348,7 @@ def _check_resume(out_dir: Path, resume: bool, meta: dict):
                 )
 
 
+@one_at_a_time
 def run_dispersion(
     disp: Dispersion,
     out_dir: str | Path,

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tether_viz.studies.folder_lock import one_at_a_time
 from tether_viz.studies import plots
 from tether_viz.studies.batch import (
     Job,
@@ -166,6 +167,7 @@ def jobs_of(study: Study) -> list[Job]:
     return jobs
 
 
+@one_at_a_time
 def run_study(
     study: Study,
     out_dir: str | Path,
