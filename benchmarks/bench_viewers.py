@@ -44,6 +44,9 @@ import viser
 import websockets
 import zstandard
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from browser_support import FLAGS, VIEWER_CAMERA  # noqa: E402  (what the browser tests use)
+
 GOAL_MS = 100.0
 """The reliability issue: a client's median scrub-to-frame latency, alone and with eight at once."""
 CLIENTS = 8
@@ -67,13 +70,6 @@ OPEN_MS = 300000
 took three minutes."""
 WAIT_MS = 30000
 """How long a client waits for its frame before the scrub counts as lost."""
-FLAGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--disable-quic",
-    "--disable-background-networking",
-]
 WATCH_JS = """() => {
   const cell = () => { for (const td of document.querySelectorAll('td'))
       if (td.textContent.trim() === 'time') return td.nextElementSibling; return null; };
@@ -217,22 +213,7 @@ class Protocol(User):
         self.changed = asyncio.Event()
         self.reader = asyncio.create_task(self._read())
         # viser counts a client as connected from its first camera report: a page's canvas beside the panel
-        await self.ws.send(
-            msgspec.msgpack.encode(
-                {
-                    "type": "ViewerCameraMessage",
-                    "wxyz": (1.0, 0.0, 0.0, 0.0),
-                    "position": (0.0, 0.0, 10.0),
-                    "fov": 1.3,
-                    "near": 0.01,
-                    "far": 1e3,
-                    "image_height": 720,
-                    "image_width": 610,
-                    "look_at": (0.0, 0.0, 0.0),
-                    "up_direction": (0.0, 0.0, 1.0),
-                }
-            )
-        )
+        await self.ws.send(msgspec.msgpack.encode(VIEWER_CAMERA))
         while self.text is None or self.slider is None:
             await self._next_change()
         self.t_max = float(self.fr.t[-1])

@@ -1,4 +1,5 @@
-"""What the browser tests share: Debian's chromium, its flags, and where screenshots go."""
+"""What the browser tests and benchmarks share: Debian's chromium, its flags, where screenshots go, and the
+camera report a client sends viser."""
 
 import os
 import shutil
@@ -15,6 +16,20 @@ FLAGS = [
     "--disable-quic",
     "--disable-background-networking",
 ]
+
+VIEWER_CAMERA = {
+    "type": "ViewerCameraMessage",
+    "wxyz": (1.0, 0.0, 0.0, 0.0),
+    "position": (0.0, 0.0, 10.0),
+    "fov": 1.3,
+    "near": 0.01,
+    "far": 1e3,
+    "image_height": 720,
+    "image_width": 610,
+    "look_at": (0.0, 0.0, 0.0),
+    "up_direction": (0.0, 0.0, 1.0),
+}
+"""A browser's first camera report (viser 1.1's websocket message): viser counts a client as connected from it."""
 
 
 def chromium_path() -> str:

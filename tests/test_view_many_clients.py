@@ -11,6 +11,7 @@ import time
 import weakref
 
 import pytest
+from browser_support import VIEWER_CAMERA
 
 CLIENTS = 3
 """Browsers on the viewer, not eight: each page draws the scene in software WebGL (Chromium's one GPU process) on
@@ -153,21 +154,6 @@ def test_a_client_that_leaves_mid_stream_leaves_the_others_working(browser, view
     assert "Traceback" not in log.read_text(), log.read_text()
 
 
-CAMERA = {
-    "type": "ViewerCameraMessage",
-    "wxyz": (1.0, 0.0, 0.0, 0.0),
-    "position": (0.0, 0.0, 10.0),
-    "fov": 1.3,
-    "near": 0.01,
-    "far": 1e3,
-    "image_height": 720,
-    "image_width": 610,
-    "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 0.0, 1.0),
-}
-"""A browser's first camera report (viser 1.1's websocket message): viser counts a client as connected from it."""
-
-
 def test_views_of_clients_that_left_are_freed(frames):
     """Four clients (viser's websocket protocol, no browser) connect, each gets its own view, each view plays; their
     connections are cut mid-stream: the viewer drops every view and nothing keeps one alive; a client after them
@@ -186,7 +172,7 @@ def test_views_of_clients_that_left_are_freed(frames):
     def visit(n: int) -> list:
         socks = [connect(url, subprotocols=[f"viser-v{viser.__version__}"]) for _ in range(n)]
         for ws in socks:
-            ws.send(msgspec.msgpack.encode(CAMERA))
+            ws.send(msgspec.msgpack.encode(VIEWER_CAMERA))
         end = time.monotonic() + 60
         while len(app.views) < n and time.monotonic() < end:
             time.sleep(0.05)

@@ -423,12 +423,11 @@ def cmd_export(args) -> int:
     except (_ViewInputError, FramesError, ViewerError) as err:
         print(f"tether-viz export: error: {err}", file=sys.stderr)
         return 2
-    except OSError as err:  # a full disk: exit 1, as run; a folder that cannot be made or written: bad input
+    except OSError as err:  # a full disk: exit 1, from _call as for every command; a folder not writable: bad input
         from tether_viz.record.process import NO_ROOM
 
-        if err.errno in NO_ROOM:
-            print(f"tether-viz: could not write {err.filename}: {err.strerror}", file=sys.stderr)
-            return 1
+        if err.errno in NO_ROOM and err.filename:
+            raise
         print(f"tether-viz export: error: cannot write {err.filename or 'the output'}: {err.strerror}", file=sys.stderr)
         return 2
     for out in (args.html, args.viser, args.czml):

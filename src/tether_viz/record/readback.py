@@ -517,10 +517,9 @@ def _rrd_events(store) -> tuple:
         if str(chunk.entity_path) != C.E_EVENTS or chunk.is_static:
             continue
         rb = chunk.to_record_batch()
-        one = lambda v: v[0] if isinstance(v, list) else v  # noqa: E731
         names = ("t_s", "kind", "detail", "crc32") if "crc32" in rb.schema.names else ("t_s", "kind", "detail")
         for t, kind, detail, *crc in zip(*(rb.column(n).to_pylist() for n in names)):
-            out.append((Event(float(one(t)), one(kind), one(detail) or ""), crc))
+            out.append((Event(float(_one(t)), _one(kind), _one(detail) or ""), crc))
     out.sort(key=lambda ec: ec[0].t)
     for i, (e, crc) in enumerate(out):
         if crc and not _crc_holds(crc[0], [e.t, e.kind, e.detail]):

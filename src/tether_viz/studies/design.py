@@ -49,7 +49,7 @@ from tether_viz.studies.batch import (
 )
 from tether_viz.record.whole_file import replacing
 from tether_viz.studies.design_journal import damaged_journal, trial_status, whole_line_journal
-from tether_viz.studies.tables import LineLog, dropped, json_item, json_line, whole_lines, write_csv
+from tether_viz.studies.tables import LineLog, json_item, json_line, warn_dropped, whole_lines, write_csv
 
 DESIGN_KEYS = {"name", "description", "base", "trials", "seed", "sampler", "population", "fixed", "variables"}
 DESIGN_KEYS |= {"objectives", "constraints"}
@@ -543,7 +543,7 @@ class _TwinCache:
                 self.summaries[item["key"]] = Summary.from_mapping(item["summary"])
             except (TypeError, KeyError, AttributeError, ValueError):  # failing its checksum: the twin runs again
                 bad.append(n)
-        dropped(self.path, "lines", bad)
+        warn_dropped(self.path, "lines", bad)
 
     def __contains__(self, key):
         return key in self.summaries

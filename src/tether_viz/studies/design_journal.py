@@ -4,7 +4,7 @@ with the reason, and the outcome of each trial it holds."""
 import json
 from pathlib import Path
 
-from tether_viz.studies.tables import LineLog
+from tether_viz.studies.tables import LineLog, whole_lines
 
 
 def damaged_journal(journal: Path, err: Exception) -> str:
@@ -38,11 +38,7 @@ def whole_line_journal(path: Path):
             with LineLog(path) as log:
                 log.write("".join(json.dumps(entry, separators=(",", ":")) + "\n" for entry in logs))
 
-    if path.exists():
-        data = path.read_bytes()
-        if data and not data.endswith(b"\n"):
-            with open(path, "r+b") as f:
-                f.truncate(data.rfind(b"\n") + 1)
+    whole_lines(path)  # cuts off a part record a kill left
     return WholeLineJournal(str(path))
 
 

@@ -54,7 +54,7 @@ from tether_viz.scenario.keys import all_keys
 from tether_viz.scenario.text import label_problem
 from tether_viz.studies.stats import ensemble_row
 from tether_viz.record.whole_file import replacing
-from tether_viz.studies.tables import LineLog, dropped, json_item, json_line, whole_lines, write_csv
+from tether_viz.studies.tables import LineLog, json_item, json_line, warn_dropped, whole_lines, write_csv
 
 STUDY_KEYS = {"base", "name", "description", "equivalents", "unbreakable", "sweep"}
 CASE_LOG, META = "cases.jsonl", "study.json"
@@ -246,7 +246,7 @@ def _finished_cases(study: Study, out_dir: Path) -> dict:
             kept.append(line + "\n")
         except (TypeError, KeyError, AttributeError):  # not a line of this log, or failing its checksum
             bad.append(n)
-    dropped(out_dir / CASE_LOG, "lines", bad)
+    warn_dropped(out_dir / CASE_LOG, "lines", bad)
     if bad:  # the log without them, so that the cases appended next follow whole lines
         with replacing(out_dir / CASE_LOG) as f:
             f.write("".join(kept).encode("utf-8"))

@@ -19,6 +19,7 @@ import warnings
 import zlib
 from pathlib import Path
 
+from tether_viz.record.integrity import text_crc32
 from tether_viz.record.whole_file import replacing
 
 
@@ -40,9 +41,9 @@ def cells_crc32(cells) -> str:
 
 
 def json_line(item: dict, default=None) -> str:
-    """``item`` as a line of JSON with the CRC-32 of its text as its last key, ``LOG_CRC`` (``json_item`` reads it)."""
-    text = json.dumps(item, default=default)
-    return json.dumps({**json.loads(text), LOG_CRC: zlib.crc32(text.encode("utf-8"))}) + "\n"
+    """``item`` as a line of JSON with its CRC-32 as its last key, ``LOG_CRC`` (``json_item`` reads it)."""
+    item = json.loads(json.dumps(item, default=default))  # as it reads back: the checksum is of that
+    return json.dumps({**item, LOG_CRC: text_crc32(item)}) + "\n"
 
 
 def json_item(line: str) -> dict | None:
@@ -52,10 +53,10 @@ def json_item(line: str) -> dict | None:
         crc = item.pop(LOG_CRC)
     except (ValueError, TypeError, KeyError, AttributeError):
         return None
-    return item if crc == zlib.crc32(json.dumps(item).encode("utf-8")) else None
+    return item if crc == text_crc32(item) else None
 
 
-def dropped(path, what: str, bad: list):
+def warn_dropped(path, what: str, bad: list):
     """Warn that ``bad`` (their numbers) of a log's ``what`` are damaged and dropped."""
     if bad:
         shown = ", ".join(map(str, bad[:10])) + (", ..." if len(bad) > 10 else "")
@@ -172,7 +173,7 @@ def read_log(path, columns=None, key: str = "sample", heal: bool = False) -> dic
             kept.append(dict(zip(header, line)))
         except (KeyError, ValueError):
             bad.append(n)
-    dropped(path, "rows", bad)
+    warn_dropped(path, "rows", bad)
     if bad and heal:
         with replacing(path) as f:
             f.write(csv_text(kept, header).encode("utf-8"))
